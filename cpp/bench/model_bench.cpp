@@ -1,0 +1,105 @@
+// Model terms and O(n) products, n = 1..100 (issue: foundation benchmark).
+#include <benchmark/benchmark.h>
+
+#include <random>
+
+#include "softarm/dynamics.hpp"
+#include "softarm/kinematics.hpp"
+
+namespace {
+
+softarm::ModelParameters nominal(int n) {
+  softarm::ModelParameters p;
+  p.lengths = Eigen::VectorXd::Constant(n, 0.1);
+  p.masses = Eigen::VectorXd::Constant(n, 0.05);
+  p.stiffness = Eigen::VectorXd::Constant(n, 0.4);
+  p.damping = Eigen::VectorXd::Constant(n, 0.03);
+  p.gravity = {0.0, -9.81};  // exercises the gravity path too
+  return p;
+}
+
+struct State {
+  explicit State(int n) : model(nominal(n)), data(model) {
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> u(-0.5, 0.5);
+    q.resize(n), dq.resize(n), v.resize(n), a.resize(n);
+    for (int i = 0; i < n; ++i) q[i] = u(rng), dq[i] = u(rng), v[i] = u(rng), a[i] = u(rng);
+  }
+  softarm::Model model;
+  softarm::Data data;
+  Eigen::VectorXd q, dq, v, a;
+};
+
+void BM_AllTerms_BCGJ(benchmark::State& st) {
+  State s(static_cast<int>(st.range(0)));
+  for (auto _ : st) {
+    softarm::computeAllTerms(s.model, s.data, s.q, s.dq);
+    benchmark::DoNotOptimize(s.data.B.data());
+    benchmark::DoNotOptimize(s.data.C.data());
+  }
+  st.SetComplexityN(st.range(0));
+}
+
+void BM_Inertia(benchmark::State& st) {
+  State s(static_cast<int>(st.range(0)));
+  for (auto _ : st) benchmark::DoNotOptimize(softarm::inertiaMatrix(s.model, s.data, s.q).data());
+  st.SetComplexityN(st.range(0));
+}
+
+void BM_Coriolis(benchmark::State& st) {
+  State s(static_cast<int>(st.range(0)));
+  for (auto _ : st)
+    benchmark::DoNotOptimize(softarm::coriolisMatrix(s.model, s.data, s.q, s.dq).data());
+  st.SetComplexityN(st.range(0));
+}
+
+void BM_Gravity(benchmark::State& st) {
+  State s(static_cast<int>(st.range(0)));
+  for (auto _ : st) benchmark::DoNotOptimize(softarm::gravityVector(s.model, s.data, s.q).data());
+  st.SetComplexityN(st.range(0));
+}
+
+void BM_TipJacobian(benchmark::State& st) {
+  State s(static_cast<int>(st.range(0)));
+  for (auto _ : st) benchmark::DoNotOptimize(softarm::tipJacobian(s.model, s.data, s.q).data());
+  st.SetComplexityN(st.range(0));
+}
+
+void BM_BiasProduct_On(benchmark::State& st) {
+  State s(static_cast<int>(st.range(0)));
+  for (auto _ : st)
+    benchmark::DoNotOptimize(softarm::biasProduct(s.model, s.data, s.q, s.dq, s.v, s.a).data());
+  st.SetComplexityN(st.range(0));
+}
+
+void BM_JacobianTransposeTimes_On(benchmark::State& st) {
+  State s(static_cast<int>(st.range(0)));
+  const Eigen::Vector2d f(0.3, -0.2);
+  for (auto _ : st)
+    benchmark::DoNotOptimize(softarm::jacobianTransposeTimes(s.model, s.data, s.q, f).data());
+  st.SetComplexityN(st.range(0));
+}
+
+void BM_ForwardDynamics(benchmark::State& st) {
+  State s(static_cast<int>(st.range(0)));
+  for (auto _ : st)
+    benchmark::DoNotOptimize(softarm::forwardDynamics(s.model, s.data, s.q, s.dq, s.a).data());
+  st.SetComplexityN(st.range(0));
+}
+
+void sizes(benchmark::internal::Benchmark* b) {
+  for (int n : {1, 2, 5, 10, 20, 50, 100}) b->Arg(n);
+}
+
+}  // namespace
+
+BENCHMARK(BM_AllTerms_BCGJ)->Apply(sizes)->Complexity();
+BENCHMARK(BM_Inertia)->Apply(sizes)->Complexity();
+BENCHMARK(BM_Coriolis)->Apply(sizes)->Complexity();
+BENCHMARK(BM_Gravity)->Apply(sizes)->Complexity();
+BENCHMARK(BM_TipJacobian)->Apply(sizes)->Complexity();
+BENCHMARK(BM_BiasProduct_On)->Apply(sizes)->Complexity(benchmark::oN);
+BENCHMARK(BM_JacobianTransposeTimes_On)->Apply(sizes)->Complexity(benchmark::oN);
+BENCHMARK(BM_ForwardDynamics)->Apply(sizes)->Complexity();
+
+BENCHMARK_MAIN();

@@ -1,0 +1,24 @@
+"""The `softarm` command line."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="softarm", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    demo = sub.add_parser("demo", help="simulate the nominal arm (open loop for now) and print the response")
+    demo.add_argument("--config", default=None, help="robot config (default: config/robot.yaml)")
+    demo.add_argument("--duration", type=float, default=3.0, help="simulated seconds")
+    args = parser.parse_args(argv)
+    if args.command == "demo":
+        from softarm.demo import run_open_loop_demo
+
+        return run_open_loop_demo(config=args.config, duration=args.duration)
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,40 @@
+// Shared helpers of the C++ tests: random arms and states with fixed seeds.
+#pragma once
+
+#include <Eigen/Core>
+#include <random>
+
+#include "softarm/model.hpp"
+
+namespace softarm::testing {
+
+inline ModelParameters randomParameters(int n, std::mt19937& rng, bool with_gravity = true,
+                                        bool with_inertia = true) {
+  std::uniform_real_distribution<double> len(0.05, 0.2), mass(0.02, 0.1), k(0.1, 1.0),
+      d(0.01, 0.1), inertia(1e-5, 1e-4), g(-9.81, 9.81), b(-1.0, 1.0);
+  ModelParameters p;
+  p.lengths.resize(n);
+  p.masses.resize(n);
+  p.stiffness.resize(n);
+  p.damping.resize(n);
+  p.inertias.resize(n);
+  for (int i = 0; i < n; ++i) {
+    p.lengths[i] = len(rng);
+    p.masses[i] = mass(rng);
+    p.stiffness[i] = k(rng);
+    p.damping[i] = d(rng);
+    p.inertias[i] = with_inertia ? inertia(rng) : 0.0;
+  }
+  if (with_gravity) p.gravity = {g(rng), g(rng)};
+  p.base = {b(rng), b(rng), 3.0 * b(rng)};
+  return p;
+}
+
+inline Eigen::VectorXd randomVector(int n, std::mt19937& rng, double scale) {
+  std::uniform_real_distribution<double> u(-scale, scale);
+  Eigen::VectorXd v(n);
+  for (int i = 0; i < n; ++i) v[i] = u(rng);
+  return v;
+}
+
+}  // namespace softarm::testing
