@@ -13,6 +13,8 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(SOFTARM_BUILD_TESTS "GoogleTest suite" ON)
 option(SOFTARM_BUILD_BENCHMARKS "Google Benchmark binary" ON)
 option(SOFTARM_BUILD_PYTHON "pybind11 module (built by pip through scikit-build-core)" OFF)
+option(SOFTARM_BUILD_APPS "softarm-plant (and the other daemons)" ON)
+option(SOFTARM_BUILD_LCM_JAVA "Java LCM types jar for lcm-spy (needs a JDK)" ON)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
@@ -27,15 +29,89 @@ target_include_directories(softarm_core
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cpp/src)
 target_link_libraries(softarm_core PUBLIC Eigen3::Eigen PRIVATE yaml-cpp)
 
+# ---- LCM message types: lcmtypes/*.lcm -> C++ headers, Python modules, Java jar ----
+# Debian's liblcm-dev 1.3.1 ships no CMake package: pkg-config (needs glib).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LCM REQUIRED IMPORTED_TARGET lcm)
+find_program(LCM_GEN_EXECUTABLE lcm-gen REQUIRED)
+file(GLOB SOFTARM_LCM_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/lcmtypes/*.lcm)
+set(SOFTARM_LCM_OUT ${CMAKE_CURRENT_BINARY_DIR}/lcmtypes)
+set(SOFTARM_LCM_CPP "")
+set(SOFTARM_LCM_PY "")
+set(SOFTARM_LCM_JAVA_SRC "")
+foreach(lcm_file ${SOFTARM_LCM_FILES})
+  get_filename_component(lcm_name ${lcm_file} NAME_WE)  # one struct per file, named as the file
+  list(APPEND SOFTARM_LCM_CPP ${SOFTARM_LCM_OUT}/cpp/softarm/${lcm_name}.hpp)
+  list(APPEND SOFTARM_LCM_PY ${SOFTARM_LCM_OUT}/python/softarm/${lcm_name}.py)
+  list(APPEND SOFTARM_LCM_JAVA_SRC ${SOFTARM_LCM_OUT}/java/softarm/${lcm_name}.java)
+endforeach()
+add_custom_command(
+  OUTPUT ${SOFTARM_LCM_CPP} ${SOFTARM_LCM_PY} ${SOFTARM_LCM_JAVA_SRC}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${SOFTARM_LCM_OUT}/cpp ${SOFTARM_LCM_OUT}/python
+          ${SOFTARM_LCM_OUT}/java
+  COMMAND ${LCM_GEN_EXECUTABLE} --cpp --cpp-std c++11 --cpp-hpath ${SOFTARM_LCM_OUT}/cpp
+          --python --ppath ${SOFTARM_LCM_OUT}/python --java --jpath ${SOFTARM_LCM_OUT}/java
+          ${SOFTARM_LCM_FILES}
+  DEPENDS ${SOFTARM_LCM_FILES}
+  COMMENT "lcm-gen: softarm message types (C++, Python, Java)"
+  VERBATIM)
+add_custom_target(softarm_lcmtypes_gen ALL DEPENDS ${SOFTARM_LCM_CPP} ${SOFTARM_LCM_PY})
+# Consumers: target_link_libraries(x softarm_lcmtypes) + add_dependencies(x softarm_lcmtypes_gen).
+add_library(softarm_lcmtypes INTERFACE)
+# SYSTEM: the generated code is not ours to keep -Wpedantic clean.
+target_include_directories(softarm_lcmtypes SYSTEM INTERFACE ${SOFTARM_LCM_OUT}/cpp)
+target_link_libraries(softarm_lcmtypes INTERFACE PkgConfig::LCM)
+add_dependencies(softarm_lcmtypes softarm_lcmtypes_gen)
+
+if(SOFTARM_BUILD_LCM_JAVA)
+  find_package(Java 1.8 REQUIRED COMPONENTS Development)
+  find_file(LCM_JAR lcm.jar PATHS /usr/share/java /usr/local/share/java REQUIRED)
+  set(SOFTARM_LCM_JAR ${SOFTARM_LCM_OUT}/softarm_lcmtypes.jar)
+  add_custom_command(
+    OUTPUT ${SOFTARM_LCM_JAR}
+    COMMAND ${CMAKE_COMMAND} -E rm -rf ${SOFTARM_LCM_OUT}/java_classes
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${SOFTARM_LCM_OUT}/java_classes
+    COMMAND ${Java_JAVAC_EXECUTABLE} -nowarn --release 8 -cp ${LCM_JAR}
+            -d ${SOFTARM_LCM_OUT}/java_classes ${SOFTARM_LCM_JAVA_SRC}
+    COMMAND ${Java_JAR_EXECUTABLE} cf ${SOFTARM_LCM_JAR} -C ${SOFTARM_LCM_OUT}/java_classes .
+    DEPENDS ${SOFTARM_LCM_JAVA_SRC}
+    COMMENT "javac: softarm_lcmtypes.jar (for lcm-spy)"
+    VERBATIM)
+  add_custom_target(softarm_lcmtypes_java ALL DEPENDS ${SOFTARM_LCM_JAR})
+endif()
+
+# ---- plant simulator engine (SUNDIALS CVODE over the core's model) ----
+find_package(SUNDIALS 6 CONFIG REQUIRED COMPONENTS cvode nvecserial sunlinsoldense sunmatrixdense)
+file(GLOB SOFTARM_PLANT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/src/plant/*.cpp)
+add_library(softarm_plant STATIC ${SOFTARM_PLANT_SOURCES})
+target_include_directories(softarm_plant
+  PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/cpp/include>
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cpp/src)
+target_link_libraries(softarm_plant PUBLIC softarm_core PRIVATE yaml-cpp
+  SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunlinsoldense_shared
+  SUNDIALS::sunmatrixdense_shared)
+
+# ---- daemons ----
+if(SOFTARM_BUILD_APPS)
+  find_package(CLI11 REQUIRED)
+  file(GLOB SOFTARM_PLANT_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/apps/plant/*.cpp)
+  add_executable(softarm-plant ${CMAKE_CURRENT_SOURCE_DIR}/cpp/apps/softarm_plant_main.cpp
+    ${SOFTARM_PLANT_APP_SOURCES})
+  target_include_directories(softarm-plant PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cpp/apps)
+  target_link_libraries(softarm-plant PRIVATE softarm_plant softarm_core softarm_lcmtypes
+    CLI11::CLI11)
+  add_dependencies(softarm-plant softarm_lcmtypes_gen)
+endif()
+
 # ---- tests ----
 if(SOFTARM_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   include(GoogleTest)
   file(GLOB SOFTARM_CPP_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/*_test.cpp)
-  add_executable(softarm_tests ${SOFTARM_CPP_TESTS})
+  add_executable(softarm_tests ${SOFTARM_CPP_TESTS} ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/alloc_counter.cpp)
   target_include_directories(softarm_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp)
-  target_link_libraries(softarm_tests PRIVATE softarm_core GTest::gtest_main)
+  target_link_libraries(softarm_tests PRIVATE softarm_plant softarm_core GTest::gtest_main)
   target_compile_definitions(softarm_tests PRIVATE
     SOFTARM_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
   gtest_discover_tests(softarm_tests DISCOVERY_TIMEOUT 60)
@@ -46,7 +122,8 @@ if(SOFTARM_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
   file(GLOB SOFTARM_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/bench/*.cpp)
   add_executable(softarm_bench ${SOFTARM_BENCH_SOURCES})
-  target_link_libraries(softarm_bench PRIVATE softarm_core benchmark::benchmark)
+  target_link_libraries(softarm_bench PRIVATE softarm_plant softarm_core benchmark::benchmark)
+  target_compile_definitions(softarm_bench PRIVATE SOFTARM_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 endif()
 
 # ---- Python module (pip install . drives this through scikit-build-core) ----
@@ -56,6 +133,13 @@ if(SOFTARM_BUILD_PYTHON)
   file(GLOB SOFTARM_BINDING_SOURCES CONFIGURE_DEPENDS
     ${CMAKE_CURRENT_SOURCE_DIR}/python/harness/bindings/*.cpp)
   pybind11_add_module(_core ${SOFTARM_BINDING_SOURCES})
-  target_link_libraries(_core PRIVATE softarm_core)
+  target_link_libraries(_core PRIVATE softarm_plant softarm_core)
   install(TARGETS _core LIBRARY DESTINATION softarm)
+  # The generated LCM types are modules of the softarm package itself
+  # (they `import softarm.mocap_body_t`); lcm-gen's own __init__.py is not
+  # installed, python/harness/softarm/lcmtypes.py re-exports the classes.
+  install(FILES ${SOFTARM_LCM_PY} DESTINATION softarm)
+  if(SOFTARM_BUILD_LCM_JAVA)
+    install(FILES ${SOFTARM_LCM_JAR} DESTINATION softarm/share)
+  endif()
 endif()

@@ -41,6 +41,24 @@ void bindModel(py::module_& m) {
     }
   });
 
+  m.def(
+      "load_robot_config",
+      [](const std::string& path) {
+        const RobotConfig c = loadRobotConfig(path);
+        py::dict d;
+        d["segments"] = c.model.lengths.size();
+        d["lengths"] = c.model.lengths;
+        d["masses"] = c.model.masses;
+        d["inertias"] = c.model.inertias;
+        d["stiffness"] = c.model.stiffness;
+        d["damping"] = c.model.damping;
+        d["actuator_gain"] = c.actuator_gain;
+        d["gravity"] = c.model.gravity;
+        d["base"] = c.model.base;
+        return d;
+      },
+      py::arg("path"), "The `robot` section of a config file, validated, as a dict of arrays.");
+
   py::class_<PyModel>(m, "Model", R"doc(
 Planar piecewise-constant-curvature arm mapped to its augmented RPPR robot (SPEC 2).
 

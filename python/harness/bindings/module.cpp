@@ -7,6 +7,11 @@ namespace py = pybind11;
 
 namespace softarm {
 void bindModel(py::module_& m);
+void bindEstimator(py::module_& m);
+void bindCurvature(py::module_& m);
+void bindImpedance(py::module_& m);
+void bindPlant(py::module_& m);
+void bindController(py::module_& m);
 }
 
 PYBIND11_MODULE(_core, m) {
@@ -21,4 +26,9 @@ PYBIND11_MODULE(_core, m) {
     }
   });
   softarm::bindModel(m);
+  softarm::bindEstimator(m);
+  softarm::bindCurvature(m);
+  softarm::bindImpedance(m);
+  softarm::bindPlant(m);
+  softarm::bindController(m);
 }

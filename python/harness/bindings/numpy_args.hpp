@@ -15,11 +15,10 @@ namespace py = pybind11;
 
 inline py::array_t<double, py::array::c_style | py::array::forcecast> asArray(
     const py::object& obj, const char* name) {
-  try {
-    return py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(obj);
-  } catch (const py::error_already_set&) {
-  }
-  throw py::value_error(std::string(name) + ": must be an array of numbers");
+  // ensure() returns a null array (error cleared) when obj cannot convert.
+  auto a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(obj);
+  if (!a) throw py::value_error(std::string(name) + ": must be an array of numbers");
+  return a;
 }
 
 inline void requireFinite(const double* x, py::ssize_t size, const char* name) {

@@ -1,0 +1,349 @@
+#include "plant_clock_modes.hpp"
+
+#include <poll.h>
+#include <time.h>
+
+#include <cerrno>
+#include <cinttypes>
+#include <cmath>
+#include <cstdio>
+
+#include "plant_messages.hpp"
+#include "softarm/plant/offline_run.hpp"
+
+namespace softarm::plant_app {
+
+volatile std::sig_atomic_t g_stop = 0;
+
+namespace {
+
+int64_t monotonicNs() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
+}
+
+int64_t realtimeUs() {
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1000000 + ts.tv_nsec / 1000;
+}
+
+enum class Wait { kHandled, kIdle, kFailed };
+
+// Waits up to timeout_ns for LCM traffic (SIGINT/SIGTERM unblocked meanwhile,
+// so a signal ends the wait) and handles one message if there is one.
+Wait waitAndHandle(lcm::LCM& lcm, int64_t timeout_ns, const sigset_t& mask) {
+  pollfd fd{lcm.getFileno(), POLLIN, 0};
+  if (timeout_ns < 0) timeout_ns = 0;
+  const timespec ts{static_cast<time_t>(timeout_ns / 1000000000),
+                    static_cast<long>(timeout_ns % 1000000000)};
+  const int ready = ppoll(&fd, 1, &ts, &mask);
+  if (ready < 0) return errno == EINTR ? Wait::kIdle : Wait::kFailed;
+  if (ready == 0 || !(fd.revents & POLLIN)) return Wait::kIdle;
+  return lcm.handle() == 0 ? Wait::kHandled : Wait::kFailed;
+}
+
+// Handles every message already received; false on an LCM failure.
+bool drainPending(lcm::LCM& lcm, const sigset_t& mask) {
+  for (;;) {
+    const Wait w = waitAndHandle(lcm, 0, mask);
+    if (w == Wait::kFailed) return false;
+    if (w == Wait::kIdle) return true;
+  }
+}
+
+// Receives valve commands: the one with the awaited seq (sim), or the newest (wall).
+class ValveListener {
+ public:
+  explicit ValveListener(int n) : n_(n), pressures_(2 * n) {}
+
+  void handle(const lcm::ReceiveBuffer*, const std::string&, const softarm::valve_command_t* msg) {
+    if (msg->num_chambers != 2 * n_) {
+      if (wrong_size_ == 0) wrong_size_ = msg->num_chambers == 0 ? -1 : msg->num_chambers;
+      return;
+    }
+    if (lockstep_ && msg->seq != expected_) {
+      ++ignored_;  // a late duplicate or a stray command
+      return;
+    }
+    bool finite = true;
+    for (int j = 0; j < 2 * n_; ++j) finite = finite && std::isfinite(msg->pressures[static_cast<size_t>(j)]);
+    if (!finite) {
+      ++non_finite_;
+      if (lockstep_) received_ = true;  // answered, but nothing to apply: the last command holds
+      return;
+    }
+    for (int j = 0; j < 2 * n_; ++j) pressures_[j] = msg->pressures[static_cast<size_t>(j)];
+    message_ = *msg;
+    received_ = true;
+    fresh_ = true;
+  }
+
+  void expect(int64_t seq) {
+    lockstep_ = true;
+    expected_ = seq;
+    received_ = false;
+    fresh_ = false;
+  }
+  bool received() const { return received_; }
+  // True once per new applicable command.
+  bool takeFresh() {
+    const bool f = fresh_;
+    fresh_ = false;
+    return f;
+  }
+  const Eigen::VectorXd& pressures() const { return pressures_; }
+  const softarm::valve_command_t& message() const { return message_; }
+  int wrongSize() const { return wrong_size_; }
+  long ignored() const { return ignored_; }
+  long nonFinite() const { return non_finite_; }
+
+ private:
+  int n_;
+  Eigen::VectorXd pressures_;
+  softarm::valve_command_t message_{};
+  bool lockstep_ = false, received_ = false, fresh_ = false;
+  int64_t expected_ = 0;
+  int wrong_size_ = 0;
+  long ignored_ = 0, non_finite_ = 0;
+};
+
+int wrongSizeError(const ValveListener& l, const MessageSink& out, int n) {
+  std::fprintf(stderr,
+               "softarm-plant: %s carries %d chambers but the plant has %d segments (%d chambers): "
+               "the controller's and the plant's configs disagree on the number of segments\n",
+               out.channel(Channel::kValveCmd).c_str(), l.wrongSize() < 0 ? 0 : l.wrongSize(), n,
+               2 * n);
+  return 2;
+}
+
+// Publishes the plant's outputs: sensor messages by publish time, ground truth.
+class OutputPump {
+ public:
+  OutputPump(plant::Plant& plant, MessageSink& out, int64_t utime_base)
+      : plant_(plant), out_(out), base_(utime_base) {
+    plant.prepare(sample_);
+    prepare(mocap_, static_cast<int>(sample_.bodies.size()));
+    prepare(state_, plant.n());
+  }
+
+  void publishDue(int64_t up_to_ns) {
+    plant::ContactEvent event;
+    while (plant_.popEvent(event)) {
+    }  // the modes are visible in plant_state; the events are for offline analysis
+    for (;;) {
+      const int64_t m = plant_.nextMocapPublishNs(), c = plant_.nextContactPublishNs();
+      if (m > up_to_ns && c > up_to_ns) break;
+      if (m <= c) {
+        plant_.popMocap(up_to_ns, sample_);
+        toMessage(sample_, utime(sample_.capture_ns), mocap_);
+        out_.send(Channel::kMocap, mocap_, utime(sample_.publish_ns));
+      } else {
+        plant_.popContact(up_to_ns, contact_sample_);
+        toMessage(contact_sample_, utime(contact_sample_.sample_ns), contact_);
+        out_.send(Channel::kContact, contact_, utime(contact_sample_.publish_ns));
+      }
+    }
+  }
+
+  void publishState(int64_t seq) {
+    const plant::PlantTruth& truth = plant_.truth();
+    toMessage(truth, utime(truth.t_ns), seq, state_);
+    out_.send(Channel::kPlantState, state_, utime(truth.t_ns));
+    out_.csvRow(truth);
+  }
+
+  int64_t utime(int64_t t_ns) const { return base_ + t_ns / 1000; }
+
+ private:
+  plant::Plant& plant_;
+  MessageSink& out_;
+  int64_t base_;
+  plant::MocapSample sample_;
+  plant::ContactSample contact_sample_;
+  // Value-initialised: every field, also ones added to the types later, is defined.
+  softarm::mocap_frame_t mocap_{};
+  softarm::contact_sensor_t contact_{};
+  softarm::plant_state_t state_{};
+};
+
+bool durationReached(const ClockOptions& o, int64_t t_ns) {
+  return o.duration_ns >= 0 && t_ns >= o.duration_ns;
+}
+
+}  // namespace
+
+int runSimClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const ClockOptions& options) {
+  const plant::PlantConfig& config = plant.config();
+  const int n = plant.n();
+  ValveListener listener(n);
+  lcm::Subscription* sub =
+      lcm.subscribe(out.channel(Channel::kValveCmd), &ValveListener::handle, &listener);
+  sub->setQueueCapacity(1000);  // a burst of stray commands must not drop the awaited one
+  OutputPump pump(plant, out, 0);
+  const int64_t period = plant.periodNs();
+  constexpr int64_t kResendNs = 100000000;  // seq 0 re-sent every 100 ms until answered
+  softarm::sim_clock_t clock{};
+  pump.publishDue(0);
+  pump.publishState(0);
+  int64_t k = 0;
+  for (;; ++k) {
+    const int64_t t_k = k * period;
+    if (durationReached(options, t_k) || g_stop) break;
+    clock.seq = k;
+    clock.utime = t_k / 1000;
+    out.send(Channel::kSimClock, clock, clock.utime);
+    listener.expect(k);
+    const int64_t start = monotonicNs();
+    const double timeout = k == 0 ? config.sim.startup_timeout : config.sim.reply_timeout;
+    const int64_t deadline = start + std::llround(timeout * 1e9);
+    int64_t next_resend = start + kResendNs;
+    while (!listener.received()) {
+      if (g_stop) break;
+      if (listener.wrongSize() != 0) return wrongSizeError(listener, out, n);
+      const int64_t now = monotonicNs();
+      if (now >= deadline) {
+        std::fprintf(stderr,
+                     "softarm-plant: no %s with seq %" PRId64 " within %.3g s after %s (sim time "
+                     "%.6f s): is a controller running with --clock sim on %s?\n",
+                     out.channel(Channel::kValveCmd).c_str(), k, timeout,
+                     out.channel(Channel::kSimClock).c_str(), static_cast<double>(t_k) * 1e-9,
+                     options.lcm_url.c_str());
+        return 3;
+      }
+      if (k == 0 && now >= next_resend) {
+        out.send(Channel::kSimClock, clock, clock.utime, true);
+        next_resend += kResendNs;
+      }
+      const int64_t wake = k == 0 ? std::min(deadline, next_resend) : deadline;
+      if (waitAndHandle(lcm, wake - now, options.wait_mask) == Wait::kFailed) {
+        std::fprintf(stderr, "softarm-plant: LCM receive failed on %s\n", options.lcm_url.c_str());
+        return 3;
+      }
+    }
+    if (listener.wrongSize() != 0) return wrongSizeError(listener, out, n);
+    if (g_stop) break;
+    if (listener.takeFresh()) {
+      plant.setCommand(listener.pressures());
+      // Logged at the tick's time so the plant's log is reproducible.
+      out.send(Channel::kValveCmd, listener.message(), t_k / 1000, false);
+    }
+    plant.advanceTo(t_k + period);
+    pump.publishDue(t_k + period);
+    pump.publishState(k + 1);
+  }
+  std::fprintf(stderr, "softarm-plant: sim clock stopped at %.6f s after %" PRId64
+                       " ticks (%ld stray commands ignored, %ld non-finite)\n",
+               static_cast<double>(plant.nowNs()) * 1e-9, k, listener.ignored(), listener.nonFinite());
+  lcm.unsubscribe(sub);
+  return 0;
+}
+
+int runWallClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const ClockOptions& options) {
+  const int n = plant.n();
+  ValveListener listener(n);
+  lcm::Subscription* sub =
+      lcm.subscribe(out.channel(Channel::kValveCmd), &ValveListener::handle, &listener);
+  const int64_t start = monotonicNs();
+  OutputPump pump(plant, out, realtimeUs());
+  const int64_t period = plant.periodNs();
+  long late_periods = 0;
+  pump.publishDue(0);
+  pump.publishState(0);
+  int64_t k = 0;
+  for (;; ++k) {
+    const int64_t t_k = k * period;
+    if (durationReached(options, t_k) || g_stop) break;
+    const int64_t deadline = start + t_k + period;
+    int64_t now = monotonicNs();
+    if (now > deadline + period) ++late_periods;  // behind the wall clock: no wait, catch up
+    while (now < deadline && !g_stop) {
+      if (waitAndHandle(lcm, deadline - now, options.wait_mask) == Wait::kFailed) {
+        std::fprintf(stderr, "softarm-plant: LCM receive failed on %s\n", options.lcm_url.c_str());
+        return 3;
+      }
+      if (listener.wrongSize() != 0) return wrongSizeError(listener, out, n);
+      now = monotonicNs();
+    }
+    if (g_stop) break;
+    // The command held over [t_k, t_k+1] is the one applied at t_k (causal).
+    plant.advanceTo(t_k + period);
+    pump.publishDue(t_k + period);
+    pump.publishState(k + 1);
+    // Drain what arrived meanwhile, then the newest command holds from t_k+1.
+    if (!drainPending(lcm, options.wait_mask)) {
+      std::fprintf(stderr, "softarm-plant: LCM receive failed on %s\n", options.lcm_url.c_str());
+      return 3;
+    }
+    if (listener.wrongSize() != 0) return wrongSizeError(listener, out, n);
+    if (listener.takeFresh()) {
+      plant.setCommand(listener.pressures());
+      out.send(Channel::kValveCmd, listener.message(), pump.utime(t_k + period), false);
+    }
+  }
+  std::fprintf(stderr, "softarm-plant: wall clock stopped at %.6f s (%ld late periods, %ld non-finite "
+                       "commands)\n",
+               static_cast<double>(plant.nowNs()) * 1e-9, late_periods, listener.nonFinite());
+  lcm.unsubscribe(sub);
+  return 0;
+}
+
+namespace {
+
+// Offline: the same messages as the other modes, into the log (no LCM).
+class OfflineWriter : public plant::OfflineSink {
+ public:
+  OfflineWriter(plant::Plant& plant, MessageSink& out) : out_(out) {
+    plant.prepare(sample_);
+    prepare(mocap_, static_cast<int>(sample_.bodies.size()));
+    prepare(state_, plant.n());
+    prepare(command_, plant.n());
+    command_.mode = softarm::valve_command_t::MODE_PRESSURE;
+  }
+  void command(int64_t t_ns, int64_t row, const Eigen::VectorXd& p) override {
+    command_.utime = t_ns / 1000;
+    command_.seq = row;
+    for (Eigen::Index j = 0; j < p.size(); ++j) command_.pressures[static_cast<size_t>(j)] = p[j];
+    out_.send(Channel::kValveCmd, command_, command_.utime);
+  }
+  void mocap(const plant::MocapSample& s) override {
+    toMessage(s, s.capture_ns / 1000, mocap_);
+    out_.send(Channel::kMocap, mocap_, s.publish_ns / 1000);
+  }
+  void contact(const plant::ContactSample& s) override {
+    toMessage(s, s.sample_ns / 1000, contact_);
+    out_.send(Channel::kContact, contact_, s.publish_ns / 1000);
+  }
+  void event(const plant::ContactEvent&) override {}
+  void state(int64_t k, const plant::PlantTruth& truth) override {
+    toMessage(truth, truth.t_ns / 1000, k, state_);
+    out_.send(Channel::kPlantState, state_, truth.t_ns / 1000);
+    out_.csvRow(truth);
+  }
+
+ private:
+  MessageSink& out_;
+  plant::MocapSample sample_;
+  softarm::mocap_frame_t mocap_{};
+  softarm::contact_sensor_t contact_{};
+  softarm::plant_state_t state_{};
+  softarm::valve_command_t command_{};
+};
+
+}  // namespace
+
+int runOfflineClock(plant::Plant& plant, const plant::PressureSchedule& schedule,
+                    int64_t duration_ns, MessageSink& out) {
+  OfflineWriter writer(plant, out);
+  const bool complete = plant::runOffline(plant, schedule, duration_ns, writer, &g_stop);
+  const plant::PlantStats s = plant.stats();
+  std::fprintf(stderr,
+               "softarm-plant: offline run %s at %.6f s (%ld steps, %ld rhs evaluations, %" PRIu64
+               " contact events, %" PRIu64 "/%" PRIu64 " mocap frames dropped)\n",
+               complete ? "done" : "interrupted", static_cast<double>(plant.nowNs()) * 1e-9, s.steps,
+               s.rhs_evaluations, s.contact_events, s.mocap_dropped, s.mocap_captured);
+  return 0;
+}
+
+}  // namespace softarm::plant_app

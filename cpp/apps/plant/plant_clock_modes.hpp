@@ -1,0 +1,44 @@
+// The three clock modes of softarm-plant (SPEC 4).
+//
+//   sim     lockstep: for tick k publish <prefix>SIM_CLOCK(seq k, utime t_k), wait
+//           (bounded) for <prefix>VALVE_CMD with seq k, apply it, integrate one
+//           period, publish the sensor messages due by t_{k+1} and
+//           <prefix>PLANT_STATE(seq k+1). Until the first reply, SIM_CLOCK seq 0 is
+//           re-sent every 100 ms (the controller may subscribe after the plant
+//           starts; it must answer a repeated seq without ticking again).
+//   wall    real time: integrate period by period as CLOCK_MONOTONIC reaches each
+//           boundary (absolute deadlines; a late period is integrated at once, so
+//           the simulation catches up instead of drifting), apply the newest valve
+//           command at each boundary. utime = wall clock (µs since the epoch).
+//   offline the pressure schedule alone (runOffline), written to the log / CSV.
+//
+// Exit codes: 0 done or stopped by SIGINT/SIGTERM, 2 configuration mismatch
+// (a valve command of the wrong size), 3 lockstep timeout or LCM failure.
+#pragma once
+
+#include <csignal>
+#include <cstdint>
+#include <lcm/lcm-cpp.hpp>
+#include <string>
+
+#include "plant_outputs.hpp"
+#include "softarm/plant/plant.hpp"
+#include "softarm/plant/pressure_schedule.hpp"
+
+namespace softarm::plant_app {
+
+// Set by the SIGINT/SIGTERM handler.
+extern volatile std::sig_atomic_t g_stop;
+
+struct ClockOptions {
+  int64_t duration_ns = -1;  // < 0: until a signal
+  std::string lcm_url;       // for messages
+  sigset_t wait_mask;        // signal mask while waiting (SIGINT/SIGTERM unblocked)
+};
+
+int runSimClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const ClockOptions& options);
+int runWallClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const ClockOptions& options);
+int runOfflineClock(plant::Plant& plant, const plant::PressureSchedule& schedule,
+                    int64_t duration_ns, MessageSink& out);
+
+}  // namespace softarm::plant_app

@@ -1,0 +1,71 @@
+#include "plant_outputs.hpp"
+
+#include <cerrno>
+#include <cstring>
+
+namespace softarm::plant_app {
+
+MessageSink::MessageSink(const std::string& prefix, lcm::LCM* lcm, const std::string& log_path,
+                         const std::string& csv_path, int n)
+    : lcm_(lcm), buffer_(4096) {
+  const char* names[] = {"MOCAP", "CONTACT", "VALVE_CMD", "PLANT_STATE", "SIM_CLOCK"};
+  for (int c = 0; c < static_cast<int>(Channel::kCount); ++c) channels_[c] = prefix + names[c];
+  if (!log_path.empty()) {
+    log_ = std::make_unique<lcm::LogFile>(log_path, "w");
+    if (!log_->good()) throw std::runtime_error(log_path + ": cannot create the LCM log");
+  }
+  if (!csv_path.empty()) {
+    csv_ = std::fopen(csv_path.c_str(), "w");
+    if (csv_ == nullptr) {
+      throw std::runtime_error(csv_path + ": cannot create the CSV file: " + std::strerror(errno));
+    }
+    std::fprintf(csv_, "t");
+    for (int i = 1; i <= n; ++i) std::fprintf(csv_, ",q%d", i);
+    for (int i = 1; i <= n; ++i) std::fprintf(csv_, ",dq%d", i);
+    std::fprintf(csv_, ",tip_x,tip_y,tip_theta,force_x,force_y,tip_force_x,tip_force_y,in_contact,"
+                       "penetration");
+    for (int i = 1; i <= n; ++i) std::fprintf(csv_, ",p%da,p%db", i, i);
+    for (int i = 1; i <= n; ++i) std::fprintf(csv_, ",u%da,u%db", i, i);
+    std::fprintf(csv_, "\n");
+  }
+}
+
+MessageSink::~MessageSink() {
+  if (csv_ != nullptr) std::fclose(csv_);
+}
+
+void MessageSink::deliver(Channel c, int size, int64_t log_utime, bool publish) {
+  const std::string& name = channel(c);
+  if (publish && lcm_ != nullptr && lcm_->publish(name, buffer_.data(), static_cast<unsigned>(size)) != 0) {
+    throw std::runtime_error("cannot publish on " + name);
+  }
+  if (log_) {
+    lcm::LogEvent event;
+    event.eventnum = 0;  // numbered by the log writer
+    event.timestamp = log_utime;
+    event.channel = name;
+    event.datalen = size;
+    event.data = buffer_.data();
+    if (log_->writeEvent(&event) != 0) throw std::runtime_error("cannot write the LCM log");
+  }
+}
+
+void MessageSink::csvRow(const plant::PlantTruth& t) {
+  if (csv_ == nullptr) return;
+  // %.17g round-trips every double, so equal runs give byte-equal files.
+  std::fprintf(csv_, "%.17g", static_cast<double>(t.t_ns) * 1e-9);
+  for (Eigen::Index i = 0; i < t.q.size(); ++i) std::fprintf(csv_, ",%.17g", t.q[i]);
+  for (Eigen::Index i = 0; i < t.dq.size(); ++i) std::fprintf(csv_, ",%.17g", t.dq[i]);
+  std::fprintf(csv_, ",%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%d,%.17g", t.tip[0], t.tip[1],
+               t.tip[2], t.contact_force[0], t.contact_force[1], t.tip_contact_force[0],
+               t.tip_contact_force[1], t.in_contact ? 1 : 0, t.penetration);
+  for (Eigen::Index j = 0; j < t.pressures.size(); ++j) std::fprintf(csv_, ",%.17g", t.pressures[j]);
+  for (Eigen::Index j = 0; j < t.commands.size(); ++j) std::fprintf(csv_, ",%.17g", t.commands[j]);
+  std::fprintf(csv_, "\n");
+}
+
+void MessageSink::flush() {
+  if (csv_ != nullptr) std::fflush(csv_);
+}
+
+}  // namespace softarm::plant_app

@@ -1,0 +1,143 @@
+// softarm-plant: the simulated arm on LCM (SPEC 4, 5).
+//
+//   softarm-plant --config FILE --clock wall|sim|offline [--lcm-url URL]
+//                 [--duration S] [--seed N] [--log FILE.lcmlog] [--csv FILE.csv]
+//                 [--pressures FILE.csv] [--expect-segments N] [--channel-prefix P]
+//
+// offline needs --pressures (time + 2n chamber pressures per row, held until
+// the next row) and --log and/or --csv. --expect-segments N: the segment count
+// of the controller's config; a plant config with another count is refused at
+// start-up (exit 2) — in sim and wall modes a valve command of the wrong size
+// is refused the same way. Exit codes: 0 done or stopped by SIGINT/SIGTERM,
+// 1 integration failure, 2 bad arguments or config, 3 lockstep timeout or LCM
+// failure.
+#include <signal.h>
+
+#include <CLI/CLI.hpp>
+#include <cmath>
+#include <cstdio>
+#include <exception>
+#include <lcm/lcm-cpp.hpp>
+#include <optional>
+#include <string>
+
+#include "plant/plant_clock_modes.hpp"
+#include "plant/plant_outputs.hpp"
+#include "softarm/config_error.hpp"
+#include "softarm/plant/plant.hpp"
+#include "softarm/plant/plant_config.hpp"
+#include "softarm/plant/pressure_schedule.hpp"
+
+namespace {
+
+using softarm::plant_app::g_stop;
+
+void onSignal(int) { g_stop = 1; }
+
+int fail(int code, const std::string& message) {
+  std::fprintf(stderr, "softarm-plant: %s\n", message.c_str());
+  return code;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"softarm-plant: SUNDIALS CVODE simulation of the soft arm with emulated mocap, "
+               "contact sensor and valves, on LCM"};
+  std::string config_path, clock = "wall", lcm_url, log_path, csv_path, pressures_path, prefix;
+  std::optional<double> duration;
+  std::optional<uint64_t> seed;
+  std::optional<int> expect_segments;
+  app.add_option("--config", config_path, "plant config (YAML: robot, surfaces, plant)")->required();
+  app.add_option("--clock", clock, "wall | sim | offline")
+      ->check(CLI::IsMember({"wall", "sim", "offline"}));
+  app.add_option("--lcm-url", lcm_url, "LCM URL (default: plant.lcm.url of the config)");
+  app.add_option("--duration", duration, "simulated seconds (default: until SIGINT/SIGTERM; "
+                                         "offline: the last row of --pressures)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--seed", seed, "noise seed (default: plant.seed of the config)");
+  app.add_option("--pressures", pressures_path, "offline: CSV of time, 2n chamber pressures");
+  app.add_option("--log", log_path, "write the plant's messages to this LCM log");
+  app.add_option("--csv", csv_path, "write the ground truth, one row per period, to this CSV");
+  app.add_option("--expect-segments", expect_segments,
+                 "segment count of the controller's config; a different plant config is an error")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--channel-prefix", prefix, "channel prefix (default: plant.lcm.channel_prefix)");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    return fail(2, e.what());
+  }
+
+  softarm::plant::PlantConfig config;
+  try {
+    config = softarm::plant::loadPlantConfig(config_path);
+  } catch (const softarm::ConfigError& e) {
+    return fail(2, e.what());
+  }
+  if (expect_segments && *expect_segments != config.n()) {
+    return fail(2, config_path + ": robot.segments: is " + std::to_string(config.n()) +
+                       " but the controller's config has " + std::to_string(*expect_segments) +
+                       " segments (--expect-segments)");
+  }
+  if (!lcm_url.empty()) config.lcm.url = lcm_url;
+  if (!prefix.empty()) config.lcm.channel_prefix = prefix;
+
+  softarm::plant::PressureSchedule schedule;
+  int64_t duration_ns = duration ? std::llround(*duration * 1e9) : -1;
+  if (clock == "offline") {
+    if (pressures_path.empty()) return fail(2, "--clock offline needs --pressures FILE");
+    if (log_path.empty() && csv_path.empty()) return fail(2, "--clock offline needs --log and/or --csv");
+    try {
+      schedule = softarm::plant::loadPressureCsv(pressures_path, config.n());
+    } catch (const softarm::ConfigError& e) {
+      return fail(2, e.what());
+    }
+    if (duration_ns < 0) duration_ns = schedule.times_ns.back();
+  } else if (!pressures_path.empty()) {
+    return fail(2, "--pressures is for --clock offline only");
+  }
+
+  // SIGINT/SIGTERM only set a flag. In the LCM modes they stay blocked except
+  // inside the waits (ppoll), so the flag is seen without races.
+  struct sigaction action {};
+  action.sa_handler = onSignal;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+  softarm::plant_app::ClockOptions options;
+  options.duration_ns = duration_ns;
+  options.lcm_url = config.lcm.url;
+  if (clock != "offline") {
+    sigset_t blocked;
+    sigemptyset(&blocked);
+    sigaddset(&blocked, SIGINT);
+    sigaddset(&blocked, SIGTERM);
+    sigprocmask(SIG_BLOCK, &blocked, &options.wait_mask);
+    sigdelset(&options.wait_mask, SIGINT);
+    sigdelset(&options.wait_mask, SIGTERM);
+  }
+
+  try {
+    softarm::plant::Plant plant(config, seed ? *seed : config.seed);
+    if (clock == "offline") {
+      softarm::plant_app::MessageSink out(config.lcm.channel_prefix, nullptr, log_path, csv_path,
+                                          config.n());
+      return softarm::plant_app::runOfflineClock(plant, schedule, duration_ns, out);
+    }
+    lcm::LCM lcm(config.lcm.url);
+    if (!lcm.good()) return fail(3, "cannot open LCM at " + config.lcm.url);
+    softarm::plant_app::MessageSink out(config.lcm.channel_prefix, &lcm, log_path, csv_path,
+                                        config.n());
+    return clock == "sim" ? softarm::plant_app::runSimClock(plant, lcm, out, options)
+                          : softarm::plant_app::runWallClock(plant, lcm, out, options);
+  } catch (const softarm::ConfigError& e) {
+    return fail(2, e.what());
+  } catch (const std::invalid_argument& e) {
+    return fail(2, e.what());
+  } catch (const std::exception& e) {
+    return fail(1, e.what());
+  }
+}

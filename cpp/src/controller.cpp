@@ -1,0 +1,437 @@
+#include "softarm/controller.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include "softarm/kinematics.hpp"
+
+namespace softarm {
+
+const char* toString(TaskMode mode) {
+  switch (mode) {
+    case TaskMode::kIdle: return "IDLE";
+    case TaskMode::kCurvature: return "CURVATURE";
+    case TaskMode::kImpedance: return "IMPEDANCE";
+    case TaskMode::kHold: return "HOLD";
+    case TaskMode::kPressure: return "PRESSURE";
+  }
+  return "?";
+}
+
+const char* toString(ControllerState state) {
+  switch (state) {
+    case ControllerState::kIdle: return "IDLE";
+    case ControllerState::kApproaching: return "APPROACHING";
+    case ControllerState::kExploring: return "EXPLORING";
+    case ControllerState::kArrived: return "ARRIVED";
+    case ControllerState::kFault: return "FAULT";
+    case ControllerState::kTracking: return "TRACKING";
+    case ControllerState::kHolding: return "HOLDING";
+    case ControllerState::kPressure: return "PRESSURE";
+  }
+  return "?";
+}
+
+const char* counterName(Counter c) {
+  switch (c) {
+    case Counter::kMocapAccepted: return "mocap.accepted";
+    case Counter::kMocapUntrackedBody: return "mocap.untracked_body";
+    case Counter::kMocapNonFinite: return "mocap.non_finite";
+    case Counter::kMocapNonUnitQuaternion: return "mocap.non_unit_quaternion";
+    case Counter::kMocapTimeBackwards: return "mocap.time_backwards";
+    case Counter::kMocapMissingBody: return "mocap.missing_body";
+    case Counter::kMocapUnknownBody: return "mocap.unknown_body";
+    case Counter::kContactAccepted: return "contact.accepted";
+    case Counter::kContactNonFinite: return "contact.non_finite";
+    case Counter::kContactTimeBackwards: return "contact.time_backwards";
+    case Counter::kTaskAccepted: return "task.accepted";
+    case Counter::kTaskRejected: return "task.rejected";
+    case Counter::kFaults: return "faults";
+    case Counter::kCount: break;
+  }
+  return "?";
+}
+
+namespace {
+
+ControllerState fromContact(ContactState s) {
+  switch (s) {
+    case ContactState::kIdle: return ControllerState::kIdle;
+    case ContactState::kApproaching: return ControllerState::kApproaching;
+    case ContactState::kExploring: return ControllerState::kExploring;
+    case ContactState::kArrived: return ControllerState::kArrived;
+    case ContactState::kFault: return ControllerState::kFault;
+  }
+  return ControllerState::kFault;
+}
+
+Counter mocapCounter(MocapRejection r) {
+  switch (r) {
+    case MocapRejection::kUntrackedBody: return Counter::kMocapUntrackedBody;
+    case MocapRejection::kNonFinite: return Counter::kMocapNonFinite;
+    case MocapRejection::kNonUnitQuaternion: return Counter::kMocapNonUnitQuaternion;
+    case MocapRejection::kTimeBackwards: return Counter::kMocapTimeBackwards;
+    case MocapRejection::kMissingBody: return Counter::kMocapMissingBody;
+    case MocapRejection::kUnknownBody: return Counter::kMocapUnknownBody;
+    case MocapRejection::kCount: break;
+  }
+  return Counter::kMocapNonFinite;
+}
+
+constexpr size_t kTransitionLog = 64;
+
+}  // namespace
+
+Controller::Controller(const ControllerConfig& config)
+    : config_(config),
+      model_(config.robot.model),
+      data_(model_),
+      dt_(1.0 / config.rate),
+      estimator_(model_.n(), config.estimator),
+      curvature_(model_.n(), config.curvature),
+      impedance_(model_.n(), config.impedance),
+      filter_(config.filter.omega_n, config.filter.zeta, 1.0 / config.rate),
+      mapping_(config.actuation, 1.0 / config.rate),
+      reference_(CurvatureReference::constant(Eigen::VectorXd::Zero(model_.n()))),
+      log_(kTransitionLog) {
+  const int n = model_.n();
+  machines_.reserve(config.surfaces.size());
+  for (const NamedSurface& s : config.surfaces) machines_.emplace_back(config.contact, s.surface);
+  vent_pressures_ = Eigen::VectorXd::Constant(2 * n, config.actuation.p_bias);
+  last_safe_pressures_ = vent_pressures_;
+  task_pressures_ = vent_pressures_;
+  zeros_n_ = Eigen::VectorXd::Zero(n);
+  ddq_ref_ = zeros_n_;
+  mapping_.reset(vent_pressures_);
+  filter_.reset(zeros_n_);
+  command_.pressures = vent_pressures_;
+  command_.mode = CommandMode::kIdle;
+  status_.q = status_.dq = status_.q_ref = status_.dq_ref = status_.tau = status_.tau_filtered =
+      status_.integral_q = zeros_n_;
+  status_.saturated = Eigen::Array<bool, Eigen::Dynamic, 1>::Constant(n, false);
+  status_.pressures = vent_pressures_;
+  status_.mocap_age = std::numeric_limits<double>::infinity();
+}
+
+size_t Controller::transitionsKept() const {
+  return transition_count_ < log_.size() ? transition_count_ : log_.size();
+}
+
+const ControllerTransition& Controller::transition(size_t i) const {
+  const size_t kept = transitionsKept();
+  const size_t oldest = transition_count_ - kept;
+  return log_[(oldest + i) % log_.size()];
+}
+
+void Controller::enter(int64_t now, ControllerState to, const char* reason) {
+  if (to == state_) return;
+  ControllerTransition& t = log_[transition_count_ % log_.size()];
+  t.utime = now;
+  t.from = state_;
+  t.to = to;
+  t.reason = reason;
+  ++transition_count_;
+  state_ = to;
+}
+
+void Controller::enterFault(int64_t now, const char* reason) {
+  if (state_ == ControllerState::kFault) return;
+  fault_reason_ = reason;
+  count(Counter::kFaults);
+  if (mode_ == TaskMode::kImpedance) machines_[static_cast<size_t>(surface_)].fault(seconds(now), reason);
+  enter(now, ControllerState::kFault, reason);
+}
+
+bool Controller::needsMocap() const {
+  return mode_ == TaskMode::kCurvature || mode_ == TaskMode::kImpedance;
+}
+
+// A fault is over when its cause is: fresh mocap again (for the closed-loop
+// tasks) and a finite state estimate.
+bool Controller::faultCleared() const {
+  const bool fresh = estimator_.initialized() && status_.mocap_age <= config_.safety.mocap_timeout;
+  const bool finite = estimator_.q().allFinite() && estimator_.dq().allFinite();
+  return fresh && finite;
+}
+
+void Controller::stopTask(int64_t now, const char* reason) {
+  if (mode_ == TaskMode::kImpedance) machines_[static_cast<size_t>(surface_)].stop(seconds(now));
+  mode_ = TaskMode::kIdle;
+  curvature_.resetIntegral();
+  impedance_.resetIntegral();
+  filter_.reset(zeros_n_);
+  enter(now, ControllerState::kIdle, reason);
+}
+
+const char* Controller::resetFault(int64_t now) {
+  if (state_ != ControllerState::kFault) return nullptr;  // nothing to reset: accepted, no-op
+  if (!faultCleared()) return "fault persists: no fresh mocap";
+  if (mode_ == TaskMode::kImpedance) machines_[static_cast<size_t>(surface_)].clearFault(seconds(now));
+  fault_reason_ = "";
+  fault_nonfinite_ = false;
+  mode_ = TaskMode::kIdle;
+  curvature_.resetIntegral();
+  impedance_.resetIntegral();
+  filter_.reset(zeros_n_);
+  mapping_.reset(command_.pressures);
+  enter(now, ControllerState::kIdle, "fault reset");
+  return nullptr;
+}
+
+int Controller::surfaceIndex(const std::string& name) const {
+  if (name.empty()) return 0;
+  for (size_t i = 0; i < config_.surfaces.size(); ++i)
+    if (config_.surfaces[i].name == name) return static_cast<int>(i);
+  return -1;
+}
+
+const char* Controller::submitTask(const Task& task, int64_t now) {
+  if (!started_) {
+    t0_utime_ = now;
+    started_ = true;
+  }
+  const int n = model_.n();
+  const char* reason = nullptr;
+  if (state_ == ControllerState::kFault && task.mode != TaskMode::kIdle) {
+    reason = "in FAULT: send RESET_FAULT first";
+  } else if (task.mode == TaskMode::kCurvature) {
+    if (!task.reference) {
+      reason = "curvature task without a reference";
+    } else if (task.reference->n() != n) {
+      reason = "curvature reference has the wrong number of segments";
+    } else {
+      // Check the reference over its support (sampled: every sample; others:
+      // one period) against the curvature limit.
+      Eigen::VectorXd q(n), dq(n), ddq(n);
+      const double t_end = std::max(task.reference->endTime(), task.reference->startTime() + 3.0);
+      for (double t = task.reference->startTime(); t <= t_end && !reason; t += 0.01) {
+        task.reference->evaluate(t, q, dq, ddq);
+        if (!q.allFinite() || !dq.allFinite() || !ddq.allFinite()) reason = "reference not finite";
+        else if (q.cwiseAbs().maxCoeff() > config_.curvature_limit) reason = "reference beyond curvature_limit";
+      }
+    }
+  } else if (task.mode == TaskMode::kImpedance) {
+    const int idx = surfaceIndex(task.surface);
+    const double reach = model_.lengths().sum();
+    const Eigen::Vector2d base = model_.base().head<2>();
+    if (idx < 0) {
+      reason = "unknown surface";
+    } else if (task.has_targets && (!task.x_approach.allFinite() || !task.x_target.allFinite())) {
+      reason = "impedance targets not finite";
+    } else if (task.has_targets &&
+               ((task.x_approach - base).norm() > reach || (task.x_target - base).norm() > reach)) {
+      reason = "impedance target out of reach";
+    }
+  } else if (task.mode == TaskMode::kPressure) {
+    if (task.pressures.size() != 2 * n) {
+      reason = "pressure task has the wrong number of chambers";
+    } else if (!task.pressures.allFinite()) {
+      reason = "pressure task not finite";
+    } else if (task.pressures.minCoeff() < config_.actuation.p_min ||
+               task.pressures.maxCoeff() > config_.actuation.p_max) {
+      reason = "pressure task outside [p_min, p_max]";
+    }
+  }
+  if (reason) {
+    count(Counter::kTaskRejected);
+    status_.last_rejection = reason;
+    return reason;
+  }
+  count(Counter::kTaskAccepted);
+
+  // Leave the current task.
+  if (mode_ == TaskMode::kImpedance) machines_[static_cast<size_t>(surface_)].stop(seconds(now));
+  curvature_.resetIntegral();
+  impedance_.resetIntegral();
+  task_start_utime_ = now;
+  use_integral_ = task.use_integral;
+  switch (task.mode) {
+    case TaskMode::kIdle:
+      mode_ = TaskMode::kIdle;
+      filter_.reset(zeros_n_);
+      enter(now, ControllerState::kIdle, "task IDLE");
+      break;
+    case TaskMode::kCurvature:
+      reference_ = *task.reference;
+      mode_ = TaskMode::kCurvature;
+      enter(now, ControllerState::kTracking, "task CURVATURE");
+      break;
+    case TaskMode::kImpedance: {
+      surface_ = surfaceIndex(task.surface);
+      ContactStateMachine& m = machines_[static_cast<size_t>(surface_)];
+      mode_ = TaskMode::kImpedance;
+      if (task.has_targets) m.start(seconds(now), task.x_approach, task.x_target);
+      else m.start(seconds(now));
+      enter(now, fromContact(m.state()), "task IMPEDANCE");
+      break;
+    }
+    case TaskMode::kHold:
+      mode_ = TaskMode::kHold;
+      enter(now, ControllerState::kHolding, "task HOLD");
+      break;
+    case TaskMode::kPressure:
+      mode_ = TaskMode::kPressure;
+      task_pressures_ = task.pressures;
+      enter(now, ControllerState::kPressure, "task PRESSURE");
+      break;
+  }
+  return nullptr;
+}
+
+void Controller::ingestMocap(const MocapFrame& frame) {
+  if (estimator_.ingest(frame)) count(Counter::kMocapAccepted);
+  // Mirror the estimator's per-reason counts (unknown bodies are counted even
+  // on accepted frames).
+  for (int r = 0; r < static_cast<int>(MocapRejection::kCount); ++r) {
+    const auto reason = static_cast<MocapRejection>(r);
+    const uint64_t now_count = estimator_.rejected(reason);
+    const uint64_t seen = mocap_rejected_seen_[static_cast<size_t>(r)];
+    if (now_count != seen) {
+      status_.counters[static_cast<size_t>(mocapCounter(reason))] += now_count - seen;
+      mocap_rejected_seen_[static_cast<size_t>(r)] = now_count;
+      if (reason != MocapRejection::kUnknownBody) status_.last_rejection = toString(reason);
+    }
+  }
+}
+
+void Controller::ingestContact(const ContactReading& reading) {
+  if (!reading.force.allFinite()) {
+    count(Counter::kContactNonFinite);
+    status_.last_rejection = "contact: non-finite force";
+    return;
+  }
+  if (contact_seen_ && reading.utime < contact_.utime) {
+    count(Counter::kContactTimeBackwards);
+    status_.last_rejection = "contact: time going backwards";
+    return;
+  }
+  contact_ = reading;
+  contact_seen_ = true;
+  count(Counter::kContactAccepted);
+}
+
+void Controller::commandPressures(CommandMode mode,
+                                  const Eigen::Ref<const Eigen::VectorXd>& pressures) {
+  command_.mode = mode;
+  command_.pressures = pressures;
+}
+
+void Controller::commandSafe() {
+  if (config_.safety.action == SafeAction::kHold) {
+    commandPressures(CommandMode::kHold, last_safe_pressures_);
+  } else {
+    commandPressures(CommandMode::kVent, vent_pressures_);
+  }
+}
+
+void Controller::runLaw(int64_t now) {
+  const double t = seconds(now);
+  const Eigen::VectorXd& q = estimator_.q();
+  const Eigen::VectorXd& dq = estimator_.dq();
+  const Eigen::VectorXd* tau = nullptr;
+  if (mode_ == TaskMode::kCurvature) {
+    reference_.evaluate(1e-6 * static_cast<double>(now - task_start_utime_), status_.q_ref,
+                        status_.dq_ref, ddq_ref_);
+    tau = &curvature_.compute(model_, data_, q, dq, status_.q_ref, status_.dq_ref, ddq_ref_,
+                              use_integral_, dt_);
+    status_.integral_q = curvature_.integral();
+  } else {
+    ContactStateMachine& m = machines_[static_cast<size_t>(surface_)];
+    const ContactState before = m.state();
+    const bool sensor_valid =
+        contact_seen_ && 1e-6 * static_cast<double>(now - contact_.utime) <= config_.safety.contact_timeout;
+    computeSegmentGeometry(model_, data_, q);
+    const Eigen::Vector2d x = data_.p.col(model_.n());
+    const ContactOutput& out = m.update(t, x, contact_.force, sensor_valid);
+    if (m.state() != before) {
+      const ContactTransition& last = m.transition(m.transitionsKept() - 1);
+      enter(now, fromContact(m.state()), last.reason);
+    }
+    tau = &impedance_.compute(model_, data_, q, dq, out.x_d, out.n_par,
+                              out.exploring && use_integral_, dt_);
+    status_.x_d = out.x_d;
+    status_.n_par = out.n_par;
+    status_.n_perp = out.n_perp;
+    status_.in_contact = out.in_contact;
+    status_.integral_c = impedance_.integral();
+  }
+  status_.tau = *tau;
+  if (!status_.tau.allFinite()) {
+    fault_nonfinite_ = true;
+    enterFault(now, "non-finite torque");
+    return;
+  }
+  const Eigen::VectorXd& filtered = filter_.step(status_.tau);
+  status_.tau_filtered = filtered;
+  const Eigen::VectorXd& p = mapping_.map(filtered);
+  if (!p.allFinite()) {
+    fault_nonfinite_ = true;
+    enterFault(now, "non-finite pressure");
+    return;
+  }
+  status_.saturated = mapping_.saturated();
+  commandPressures(CommandMode::kControl, p);
+}
+
+const ValveCommand& Controller::tick(int64_t now, const MocapFrame* mocap,
+                                     const ContactReading* contact) {
+  if (!started_) {
+    t0_utime_ = now;
+    started_ = true;
+  }
+  ++status_.tick;
+  if (mocap) ingestMocap(*mocap);
+  if (contact) ingestContact(*contact);
+  estimator_.estimate(now);
+  status_.mocap_age = estimator_.initialized()
+                          ? 1e-6 * static_cast<double>(now - estimator_.lastFrameUtime())
+                          : std::numeric_limits<double>::infinity();
+  status_.q = estimator_.q();
+  status_.dq = estimator_.dq();
+  if (estimator_.initialized()) status_.x = tipPosition(model_, data_, status_.q);
+  status_.contact_force = contact_.force;
+
+  if (state_ != ControllerState::kFault && needsMocap()) {
+    if (status_.mocap_age > config_.safety.mocap_timeout) enterFault(now, "stale mocap");
+    else if (!status_.q.allFinite() || !status_.dq.allFinite()) enterFault(now, "non-finite estimate");
+  }
+  if (state_ == ControllerState::kFault && config_.safety.recovery == FaultRecovery::kAutomatic &&
+      !fault_nonfinite_ && faultCleared()) {
+    resetFault(now);
+  }
+
+  if (state_ == ControllerState::kFault) {
+    commandSafe();
+  } else {
+    switch (mode_) {
+      case TaskMode::kIdle:
+        commandPressures(CommandMode::kIdle, vent_pressures_);
+        break;
+      case TaskMode::kHold:
+        commandPressures(CommandMode::kHold, last_safe_pressures_);
+        break;
+      case TaskMode::kPressure:
+        commandPressures(CommandMode::kPressure, task_pressures_);
+        break;
+      case TaskMode::kCurvature:
+      case TaskMode::kImpedance:
+        runLaw(now);
+        if (state_ == ControllerState::kFault) commandSafe();
+        break;
+    }
+  }
+  if (state_ != ControllerState::kFault) {
+    last_safe_pressures_ = command_.pressures;
+    // Keep the slew limiter's memory at what the valves were told.
+    if (mode_ != TaskMode::kCurvature && mode_ != TaskMode::kImpedance) mapping_.reset(command_.pressures);
+  }
+  command_.utime = now;
+  status_.utime = now;
+  status_.state = state_;
+  status_.task_mode = mode_;
+  status_.fault_reason = fault_reason_;
+  status_.pressures = command_.pressures;
+  return command_;
+}
+
+}  // namespace softarm

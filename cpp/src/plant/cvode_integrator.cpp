@@ -1,0 +1,194 @@
+#include "cvode_integrator.hpp"
+
+#include <cvode/cvode.h>
+#include <nvector/nvector_serial.h>
+#include <sundials/sundials_context.h>
+#include <sunlinsol/sunlinsol_dense.h>
+#include <sunmatrix/sunmatrix_dense.h>
+
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace softarm::plant {
+namespace {
+
+int rhsCallback(sunrealtype t, N_Vector y, N_Vector ydot, void* user_data) {
+  static_cast<CvodeIntegrator*>(user_data)->dynamics().derivatives(t, N_VGetArrayPointer(y),
+                                                                    N_VGetArrayPointer(ydot));
+  return 0;
+}
+
+int rootCallback(sunrealtype /*t*/, N_Vector y, sunrealtype* g, void* user_data) {
+  static_cast<CvodeIntegrator*>(user_data)->dynamics().rootFunctions(N_VGetArrayPointer(y), g);
+  return 0;
+}
+
+int jacobianCallback(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix J, void* user_data,
+                     N_Vector tmp1, N_Vector tmp2, N_Vector /*tmp3*/) {
+  return static_cast<CvodeIntegrator*>(user_data)->jacobian(t, y, fy, J, tmp1, tmp2);
+}
+
+// CVODE reports failures through this handler; keep the text for the exception
+// instead of letting CVODE print to stderr.
+void errorHandler(int /*code*/, const char* module, const char* function, char* message,
+                  void* user_data) {
+  *static_cast<std::string*>(user_data) =
+      std::string(module) + "/" + function + ": " + message;
+}
+
+}  // namespace
+
+CvodeIntegrator::CvodeIntegrator(PlantDynamics& dynamics, const IntegratorSettings& settings,
+                                 double t0, const Eigen::VectorXd& y0)
+    : dynamics_(dynamics), t_(t0) {
+  const int size = dynamics.stateSize();
+  const int roots = dynamics.numRootFunctions();
+  roots_found_.assign(static_cast<size_t>(roots), 0);
+  root_directions_.assign(static_cast<size_t>(roots), 0);
+  SUNContext ctx = nullptr;
+  check(SUNContext_Create(nullptr, &ctx), "SUNContext_Create");
+  context_ = ctx;
+  N_Vector y = N_VNew_Serial(size, ctx);
+  if (y == nullptr) throw std::runtime_error("CVODE: cannot allocate the state vector");
+  y_ = y;
+  for (int i = 0; i < size; ++i) N_VGetArrayPointer(y)[i] = y0[i];
+  cvode_ = CVodeCreate(CV_BDF, ctx);
+  if (cvode_ == nullptr) throw std::runtime_error("CVODE: CVodeCreate failed");
+  check(CVodeSetErrHandlerFn(cvode_, errorHandler, &last_error_), "CVodeSetErrHandlerFn");
+  check(CVodeInit(cvode_, rhsCallback, t0, y), "CVodeInit");
+  check(CVodeSetUserData(cvode_, this), "CVodeSetUserData");
+  check(CVodeSStolerances(cvode_, settings.rtol, settings.atol), "CVodeSStolerances");
+  SUNMatrix A = SUNDenseMatrix(size, size, ctx);
+  matrix_ = A;
+  SUNLinearSolver LS = SUNLinSol_Dense(y, A, ctx);
+  solver_ = LS;
+  if (A == nullptr || LS == nullptr) throw std::runtime_error("CVODE: cannot allocate the linear solver");
+  check(CVodeSetLinearSolver(cvode_, LS, A), "CVodeSetLinearSolver");
+  check(CVodeSetJacFn(cvode_, jacobianCallback), "CVodeSetJacFn");
+  weights_ = N_VNew_Serial(size, ctx);
+  check(CVodeSetMaxNumSteps(cvode_, settings.max_steps), "CVodeSetMaxNumSteps");
+  if (settings.max_step > 0.0) check(CVodeSetMaxStep(cvode_, settings.max_step), "CVodeSetMaxStep");
+  if (roots > 0) {
+    check(CVodeRootInit(cvode_, roots, rootCallback), "CVodeRootInit");
+    // Right after an event the new mode's function starts at zero; that is expected.
+    check(CVodeSetNoInactiveRootWarn(cvode_), "CVodeSetNoInactiveRootWarn");
+    dynamics_.rootDirections(root_directions_.data());
+    check(CVodeSetRootDirection(cvode_, root_directions_.data()), "CVodeSetRootDirection");
+  }
+}
+
+CvodeIntegrator::~CvodeIntegrator() {
+  if (cvode_ != nullptr) CVodeFree(&cvode_);
+  if (solver_ != nullptr) SUNLinSolFree(static_cast<SUNLinearSolver>(solver_));
+  if (matrix_ != nullptr) SUNMatDestroy(static_cast<SUNMatrix>(matrix_));
+  if (y_ != nullptr) N_VDestroy(static_cast<N_Vector>(y_));
+  if (weights_ != nullptr) N_VDestroy(static_cast<N_Vector>(weights_));
+  if (context_ != nullptr) {
+    SUNContext ctx = static_cast<SUNContext>(context_);
+    SUNContext_Free(&ctx);
+  }
+}
+
+void CvodeIntegrator::check(int flag, const char* call) const {
+  if (flag >= 0) return;
+  std::string text = std::string("CVODE ") + call + " failed: " + CVodeGetReturnFlagName(flag);
+  if (!last_error_.empty()) text += " (" + last_error_ + ")";
+  throw std::runtime_error(text);
+}
+
+const double* CvodeIntegrator::y() const {
+  return N_VGetArrayPointer(static_cast<N_Vector>(y_));
+}
+
+CvodeIntegrator::Result CvodeIntegrator::advance(double t_stop) {
+  // A target within rounding of the current time (e.g. right after an event
+  // located there) is reached already; CVODE would reject it as too close.
+  const double too_close = 8.0 * std::numeric_limits<double>::epsilon() * std::max(1.0, std::fabs(t_));
+  if (t_stop - t_ <= too_close) return Result::kReached;
+  check(CVodeSetStopTime(cvode_, t_stop), "CVodeSetStopTime");
+  sunrealtype t_reached = t_;
+  const int flag = CVode(cvode_, t_stop, static_cast<N_Vector>(y_), &t_reached, CV_NORMAL);
+  check(flag, "CVode");
+  t_ = t_reached;
+  if (flag == CV_ROOT_RETURN) {
+    check(CVodeGetRootInfo(cvode_, roots_found_.data()), "CVodeGetRootInfo");
+    return Result::kRoot;
+  }
+  t_ = t_stop;  // CV_TSTOP_RETURN / CV_SUCCESS: exactly at the stop time
+  return Result::kReached;
+}
+
+int CvodeIntegrator::jacobian(double t, N_Vector y, N_Vector fy, SUNMatrix J, N_Vector y_shifted,
+                              N_Vector f_shifted) {
+  // Forward differences column by column as CVODE's own difference-quotient
+  // Jacobian does (same increments), but into the work vectors CVODE passes,
+  // where its version allocates a vector header per evaluation. The q rows are
+  // exact: d(q')/d(dq) = I, d(q')/dq = 0.
+  const int size = dynamics_.stateSize(), n = dynamics_.n();
+  N_Vector w = static_cast<N_Vector>(weights_);
+  CVodeGetErrWeights(cvode_, w);
+  double h = 0.0;
+  CVodeGetCurrentStep(cvode_, &h);
+  const double* yv = N_VGetArrayPointer(y);
+  const double* fv = N_VGetArrayPointer(fy);
+  const double* wv = N_VGetArrayPointer(w);
+  double* ys = N_VGetArrayPointer(y_shifted);
+  const double* fs = N_VGetArrayPointer(f_shifted);
+  const double uround = std::numeric_limits<double>::epsilon();
+  const double srur = std::sqrt(uround);
+  const double fnorm = N_VWrmsNorm(fy, w);
+  const double min_inc = fnorm != 0.0 ? 1000.0 * std::fabs(h) * uround * size * fnorm : 1.0;
+  for (int i = 0; i < size; ++i) ys[i] = yv[i];
+  for (int j = 0; j < size; ++j) {
+    const double inc = std::max(srur * std::fabs(yv[j]), min_inc / wv[j]);
+    ys[j] = yv[j] + inc;
+    dynamics_.derivatives(t, ys, N_VGetArrayPointer(f_shifted));
+    ys[j] = yv[j];
+    double* column = SUNDenseMatrix_Column(J, j);
+    for (int i = 0; i < n; ++i) column[i] = j == n + i ? 1.0 : 0.0;
+    for (int i = n; i < size; ++i) column[i] = (fs[i] - fv[i]) / inc;
+  }
+  ++jacobian_evaluations_;
+  return 0;
+}
+
+void CvodeIntegrator::restart() {
+  // CVodeReInit zeroes CVODE's counters: keep the totals.
+  const IntegratorStats before = stats();
+  accumulated_ = before;
+  check(CVodeReInit(cvode_, t_, static_cast<N_Vector>(y_)), "CVodeReInit");
+  if (!roots_found_.empty()) {
+    dynamics_.rootDirections(root_directions_.data());
+    check(CVodeSetRootDirection(cvode_, root_directions_.data()), "CVodeSetRootDirection");
+  }
+  ++restarts_;
+}
+
+IntegratorStats CvodeIntegrator::stats() const {
+  IntegratorStats s = accumulated_;  // CVODE's counters of the runs before the last restart
+  long steps = 0, rhs = 0, g = 0, fails = 0, iterations = 0, setups = 0;
+  CVodeGetNumSteps(cvode_, &steps);
+  CVodeGetNumRhsEvals(cvode_, &rhs);
+  CVodeGetNumGEvals(cvode_, &g);
+  CVodeGetNumErrTestFails(cvode_, &fails);
+  CVodeGetNumNonlinSolvIters(cvode_, &iterations);
+  CVodeGetNumLinSolvSetups(cvode_, &setups);
+  s.steps += steps;
+  s.rhs_evaluations += rhs;
+  s.root_evaluations += g;
+  s.error_test_failures += fails;
+  s.newton_iterations += iterations;
+  s.linear_setups += setups;
+  return s;
+}
+
+IntegratorStats CvodeIntegrator::totals() const {
+  IntegratorStats s = stats();
+  s.rhs_evaluations += jacobian_evaluations_ * dynamics_.stateSize();
+  s.jacobian_evaluations = jacobian_evaluations_;
+  s.restarts = restarts_;
+  return s;
+}
+
+}  // namespace softarm::plant

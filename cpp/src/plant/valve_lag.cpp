@@ -1,0 +1,33 @@
+#include "softarm/plant/valve_lag.hpp"
+
+#include <cmath>
+
+namespace softarm::plant {
+
+ValveLag::ValveLag(const PressureLimits& limits, const Eigen::VectorXd& time_constant,
+                   const Eigen::VectorXd& initial)
+    : limits_(limits),
+      inverse_time_constant_(time_constant.cwiseInverse()),
+      u_(initial),
+      p_start_(initial),
+      scratch_(initial.size()) {
+  clampChamberPressures(limits_, u_);
+  p_start_ = u_;
+}
+
+void ValveLag::command(double t, const Eigen::Ref<const Eigen::VectorXd>& u) {
+  pressuresAt(t, scratch_);
+  p_start_ = scratch_;
+  t_start_ = t;
+  u_ = u;
+  clampChamberPressures(limits_, u_);
+}
+
+void ValveLag::pressuresAt(double t, Eigen::Ref<Eigen::VectorXd> out) const {
+  const double dt = t - t_start_;
+  for (Eigen::Index j = 0; j < u_.size(); ++j) {
+    out[j] = u_[j] + (p_start_[j] - u_[j]) * std::exp(-dt * inverse_time_constant_[j]);
+  }
+}
+
+}  // namespace softarm::plant

@@ -1,0 +1,8 @@
+"""Benchmarks of the softarm core, each measured side by side with a plain numpy
+reference in the same run (SPEC section 9), and the docs/BENCHMARKS.md report.
+
+- ``numpy_reference``: the textbook numpy B, C, G, J of SPEC section 2.
+- ``markdown_sections``: regenerates one marked section of a report file.
+- ``report``: runs the Google Benchmark binary and the reference, writes the
+  ``model`` section of docs/BENCHMARKS.md (``softarm bench``).
+"""
