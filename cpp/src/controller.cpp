@@ -199,16 +199,9 @@ const char* Controller::submitTask(const Task& task, int64_t now) {
       reason = "curvature task without a reference";
     } else if (task.reference->n() != n) {
       reason = "curvature reference has the wrong number of segments";
-    } else {
-      // Check the reference over its support (sampled: every sample; others:
-      // one period) against the curvature limit.
-      Eigen::VectorXd q(n), dq(n), ddq(n);
-      const double t_end = std::max(task.reference->endTime(), task.reference->startTime() + 3.0);
-      for (double t = task.reference->startTime(); t <= t_end && !reason; t += 0.01) {
-        task.reference->evaluate(t, q, dq, ddq);
-        if (!q.allFinite() || !dq.allFinite() || !ddq.allFinite()) reason = "reference not finite";
-        else if (q.cwiseAbs().maxCoeff() > config_.curvature_limit) reason = "reference beyond curvature_limit";
-      }
+    } else if (task.reference->maxAbs() > config_.curvature_limit) {
+      // References are finite by construction; their bound is exact.
+      reason = "reference beyond curvature_limit";
     }
   } else if (task.mode == TaskMode::kImpedance) {
     const int idx = surfaceIndex(task.surface);

@@ -97,6 +97,15 @@ CurvatureReference CurvatureReference::sampled(const Eigen::VectorXd& times,
   return r;
 }
 
+double CurvatureReference::maxAbs() const {
+  switch (kind_) {
+    case Kind::kConstant: return value_.cwiseAbs().maxCoeff();
+    case Kind::kCosine: return (value_.cwiseAbs() + amplitude_.cwiseAbs()).maxCoeff();
+    case Kind::kSampled: return values_.cwiseAbs().maxCoeff();
+  }
+  return 0.0;
+}
+
 double CurvatureReference::startTime() const {
   return kind_ == Kind::kSampled ? times_[0] : 0.0;
 }

@@ -59,23 +59,70 @@ void jacobianTransposeKernel(const Model& model, Data& data, const Eigen::Vector
   }
 }
 
+// B column by column from the recursion specialised to a = e_l, dq = v = 0:
+// frames before l do not move, frame l accelerates along t_l and every later
+// frame turns with it. B is symmetric, so rows j < l are mirrored from the
+// columns already done and the backward pass stops at l. Same result as
+// bilinearKernel(model, data, 0, 0, e_l, false), at a fraction of the cost.
 void fillInertia(const Model& model, Data& data) {
   const int n = model.n();
+  const double* mu = model.masses().data();
+  const double* inertia = model.inertias().data();
   for (int l = 0; l < n; ++l) {
-    data.unit[l] = 1.0;
-    bilinearKernel(model, data, data.zeros, data.zeros, data.unit, false);
-    data.unit[l] = 0.0;
-    data.B.col(l) = data.tau;
+    Eigen::Vector2d acc_prev = Eigen::Vector2d::Zero();
+    for (int i = l; i < n; ++i) {
+      const Eigen::Vector2d acc =
+          i == l ? Eigen::Vector2d(data.t.col(i)) : Eigen::Vector2d(acc_prev + perp(data.w.col(i)));
+      data.force.col(i) = mu[i] * 0.5 * (acc_prev + acc);
+      data.moment[i] = inertia[i] * (i == l ? 0.5 : 1.0);
+      acc_prev = acc;
+    }
+    Eigen::Vector2d f_sum = Eigen::Vector2d::Zero();
+    double moment = 0.0;
+    for (int i = n - 1; i >= l; --i) {
+      const Eigen::Vector2d t = data.t.col(i), w = data.w.col(i), f = data.force.col(i);
+      const double b = t.dot(f_sum + 0.5 * f) + moment + 0.5 * data.moment[i];
+      data.B(i, l) = b;
+      data.B(l, i) = b;
+      moment += cross(w, f_sum) + 0.5 * cross(w, f) + data.moment[i];
+      f_sum += f;
+    }
   }
 }
 
+// C column by column: the recursion with v = e_j, a = 0, no gravity. Frames
+// before j see no second variation, so the forward pass starts at j.
 void fillCoriolis(const Model& model, Data& data, const Eigen::Ref<const Eigen::VectorXd>& dq) {
   const int n = model.n();
+  const double* mu = model.masses().data();
+  double om_q_at_j = 0.0;  // theta_{j-1} rate
   for (int j = 0; j < n; ++j) {
-    data.unit[j] = 1.0;
-    bilinearKernel(model, data, dq, data.unit, data.zeros, false);
-    data.unit[j] = 0.0;
-    data.C.col(j) = data.tau;
+    Eigen::Vector2d acc_prev = Eigen::Vector2d::Zero();
+    double om_q = om_q_at_j;
+    for (int i = j; i < n; ++i) {
+      const Eigen::Vector2d w = data.w.col(i), t = data.t.col(i), u = data.u.col(i);
+      const Eigen::Vector2d acc =
+          i == j ? Eigen::Vector2d(om_q * perp(t) + dq[i] * u)
+                 : Eigen::Vector2d(acc_prev - om_q * w + dq[i] * perp(t));
+      data.force.col(i) = mu[i] * 0.5 * (acc_prev + acc);
+      acc_prev = acc;
+      om_q += dq[i];
+    }
+    Eigen::Vector2d f_sum = Eigen::Vector2d::Zero();
+    double moment = 0.0;
+    for (int i = n - 1; i >= 0; --i) {
+      const Eigen::Vector2d t = data.t.col(i), w = data.w.col(i);
+      if (i >= j) {
+        const Eigen::Vector2d f = data.force.col(i);
+        data.C(i, j) = t.dot(f_sum + 0.5 * f) + moment;
+        moment += cross(w, f_sum) + 0.5 * cross(w, f);
+        f_sum += f;
+      } else {
+        data.C(i, j) = t.dot(f_sum) + moment;
+        moment += cross(w, f_sum);
+      }
+    }
+    om_q_at_j += dq[j];
   }
 }
 

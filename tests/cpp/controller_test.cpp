@@ -282,9 +282,14 @@ TEST(ControllerTasks, BadTasksAreRejectedAndTheModeStays) {
   s.x_target = {0.3, 0.16};
   EXPECT_NE(loop.controller.submitTask(s, loop.now()), nullptr);
   EXPECT_NE(loop.controller.submitTask(constantCurvature(5, 4.0, true), loop.now()), nullptr);
+  softarm::Task wide;
+  wide.mode = TaskMode::kCurvature;
+  wide.reference = std::make_shared<softarm::CurvatureReference>(
+      softarm::CurvatureReference::cosine(5, 1.0, 2.5, 3.0));  // reaches 3.5 rad
+  EXPECT_NE(loop.controller.submitTask(wide, loop.now()), nullptr);
   EXPECT_EQ(loop.controller.state(), ControllerState::kTracking);
   const auto& counters = loop.controller.status().counters;
-  EXPECT_EQ(counters[static_cast<size_t>(softarm::Counter::kTaskRejected)], 6u);
+  EXPECT_EQ(counters[static_cast<size_t>(softarm::Counter::kTaskRejected)], 7u);
   EXPECT_EQ(counters[static_cast<size_t>(softarm::Counter::kTaskAccepted)], 1u);
   // A valid PRESSURE task passes its pressures through.
   p.pressures[3] = 80.0;

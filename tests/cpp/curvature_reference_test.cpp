@@ -203,3 +203,28 @@ TEST(CurvatureReference, EvaluateDoesNotAllocate) {
 }
 
 }  // namespace
+
+namespace {
+
+// maxAbs is the exact bound of |q̄_i(t)|: checked against a dense scan.
+TEST(CurvatureReferenceBound, MaxAbsBoundsEveryKind) {
+  Eigen::VectorXd c(3);
+  c << 0.1, -0.4, 0.2;
+  EXPECT_DOUBLE_EQ(softarm::CurvatureReference::constant(c).maxAbs(), 0.4);
+  const auto cosine = softarm::CurvatureReference::cosine(2);
+  double scanned = 0.0;
+  Eigen::VectorXd q(2), dq(2), ddq(2);
+  for (double t = 0.0; t < 3.0; t += 1e-3) {
+    cosine.evaluate(t, q, dq, ddq);
+    scanned = std::max(scanned, q.cwiseAbs().maxCoeff());
+  }
+  EXPECT_NEAR(cosine.maxAbs(), scanned, 1e-6);
+  EXPECT_NEAR(cosine.maxAbs(), M_PI / 20 + M_PI / 24, 1e-15);
+  Eigen::VectorXd times(3);
+  times << 0.0, 1.0, 2.0;
+  Eigen::MatrixXd values(3, 2);
+  values << 0.0, 0.1, -0.7, 0.2, 0.3, 0.5;
+  EXPECT_DOUBLE_EQ(softarm::CurvatureReference::sampled(times, values).maxAbs(), 0.7);
+}
+
+}  // namespace

@@ -24,7 +24,9 @@ import pytest
 from softarm.lcmtypes import (JAR, contact_sensor_t, mocap_frame_t, plant_state_t, sim_clock_t,
                               valve_command_t)
 
-URL = "udpm://239.255.76.67:7667?ttl=0"
+# A 4 MiB receive buffer (the host's rmem_max): on a loaded machine the
+# default ~200 KiB overflows and a listener silently drops datagrams.
+URL = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
 N = 3
 
 

@@ -42,6 +42,8 @@ class CurvatureReference {
   // (constant: [0, 0]; cosine: [0, +inf)).
   double startTime() const;
   double endTime() const;
+  // The largest |q̄_i(t)| over all t and segments (a task's limit check).
+  double maxAbs() const;
 
  private:
   CurvatureReference() = default;
