@@ -101,6 +101,7 @@ if(SOFTARM_BUILD_APPS)
   target_link_libraries(softarm-plant PRIVATE softarm_plant softarm_core softarm_lcmtypes
     CLI11::CLI11)
   add_dependencies(softarm-plant softarm_lcmtypes_gen)
+  add_subdirectory(cpp/apps/controller)
 endif()
 
 # ---- tests ----

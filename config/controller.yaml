@@ -38,7 +38,7 @@ controller:
 
   impedance:                 # notes Eq. 1
     stiffness: [20.0, 20.0]  # K_c [N/m]
-    damping: [5.0, 5.0]      # D_c [N s/m]; less lets the tip hit the surface > 5 mm deep
+    damping: [1.0, 1.0]      # D_c [N s/m]; much more saturates the valves into a limit cycle
     integral_gain: 10.0      # I_c along n∥ while exploring [N/(m s)]
     integral_limit: 0.1      # [m s]
     null_space:

@@ -247,13 +247,14 @@ def test_lockstep_protocol_over_real_lcm(tmp_path, plant_binary, netns):
 
 
 def dedupe_clocks(events):
-    """Drops re-sent copies of SIM_CLOCK seq 0 (sent only while no reply had come)."""
-    out, seen = [], False
+    """Drops re-sent copies of a SIM_CLOCK (sent only while no reply had come)."""
+    out, seen = [], set()
     for channel, data in events:
-        if channel == "SOFTARM_SIM_CLOCK" and sim_clock_t.decode(data).seq == 0:
-            if seen:
+        if channel == "SOFTARM_SIM_CLOCK":
+            seq = sim_clock_t.decode(data).seq
+            if seq in seen:
                 continue
-            seen = True
+            seen.add(seq)
         out.append((channel, data))
     return out
 

@@ -183,7 +183,12 @@ int runSimClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const Cloc
   sub->setQueueCapacity(1000);  // a burst of stray commands must not drop the awaited one
   OutputPump pump(plant, out, 0);
   const int64_t period = plant.periodNs();
-  constexpr int64_t kResendNs = 100000000;  // seq 0 re-sent every 100 ms until answered
+  // A clock message can be lost (UDP; a flood on the bus): every clock is
+  // re-sent until answered — seq 0 every 100 ms while the controller starts,
+  // later ones every 50 ms. The controller answers a repeated seq with the
+  // same command without ticking again.
+  constexpr int64_t kStartupResendNs = 100000000;
+  constexpr int64_t kResendNs = 50000000;
   softarm::sim_clock_t clock{};
   pump.publishDue(0);
   pump.publishState(0);
@@ -198,7 +203,8 @@ int runSimClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const Cloc
     const int64_t start = monotonicNs();
     const double timeout = k == 0 ? config.sim.startup_timeout : config.sim.reply_timeout;
     const int64_t deadline = start + std::llround(timeout * 1e9);
-    int64_t next_resend = start + kResendNs;
+    const int64_t resend_every = k == 0 ? kStartupResendNs : kResendNs;
+    int64_t next_resend = start + resend_every;
     while (!listener.received()) {
       if (g_stop) break;
       if (listener.wrongSize() != 0) return wrongSizeError(listener, out, n);
@@ -212,11 +218,11 @@ int runSimClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const Cloc
                      options.lcm_url.c_str());
         return 3;
       }
-      if (k == 0 && now >= next_resend) {
+      if (now >= next_resend) {
         out.send(Channel::kSimClock, clock, clock.utime, true);
-        next_resend += kResendNs;
+        next_resend += resend_every;
       }
-      const int64_t wake = k == 0 ? std::min(deadline, next_resend) : deadline;
+      const int64_t wake = std::min(deadline, next_resend);
       if (waitAndHandle(lcm, wake - now, options.wait_mask) == Wait::kFailed) {
         std::fprintf(stderr, "softarm-plant: LCM receive failed on %s\n", options.lcm_url.c_str());
         return 3;

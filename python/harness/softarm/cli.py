@@ -17,12 +17,20 @@ def main(argv: list[str] | None = None) -> int:
     bench = sub.add_parser("bench", help="benchmark the model terms against the numpy reference, "
                                          "write docs/BENCHMARKS.md and print the table")
     bench_report.add_arguments(bench)
+    bench.add_argument("--daemon", action="store_true",
+                       help="instead, the daemon section (softarm.bench.daemon): 60 s (--quick: 10 s) at "
+                            "1 kHz in wall mode against the plant")
+    bench.add_argument("--duration", type=float, default=None, help="--daemon: seconds of the run")
     args = parser.parse_args(argv)
     if args.command == "demo":
         from softarm.demo import run_open_loop_demo
 
         return run_open_loop_demo(config=args.config, duration=args.duration)
     if args.command == "bench":
+        if args.daemon:
+            from softarm.bench import daemon as bench_daemon
+
+            return bench_daemon.run_from_args(args)
         return bench_report.run_from_args(args)
     return 2
 

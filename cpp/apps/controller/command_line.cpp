@@ -1,0 +1,44 @@
+#include "command_line.hpp"
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+
+namespace softarm::daemon {
+
+std::optional<CommandLine> parseCommandLine(int argc, char** argv, int* exit_code) {
+  CommandLine c;
+  std::string clock = "wall";
+  CLI::App app{"softarm-controller: the soft arm's real-time controller on LCM (SPEC 6)"};
+  app.add_option("--config", c.config_path, "controller config (YAML: robot_file or robot, surfaces, "
+                                            "controller, lcm)")
+      ->required();
+  app.add_option("--clock", clock, "wall: fixed rate on CLOCK_MONOTONIC; sim: one tick per "
+                                   "SOFTARM_SIM_CLOCK (lockstep with softarm-plant --clock sim)")
+      ->check(CLI::IsMember({"wall", "sim"}));
+  app.add_option("--lcm-url", c.lcm_url, "LCM URL (default: lcm.url of the config)");
+  app.add_option("--rt-priority", c.rt_priority, "run the loop under SCHED_FIFO at this priority "
+                                                 "(warns and continues if not permitted)")
+      ->check(CLI::Range(1, 99));
+  app.add_flag("--lock-memory", c.lock_memory, "mlockall the process (warns and continues if not "
+                                               "permitted)");
+  app.add_flag("--print-config", c.print_config, "print the effective config, defaults included, "
+                                                 "as YAML and exit");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    *exit_code = app.exit(e);
+    return std::nullopt;
+  } catch (const CLI::ParseError& e) {
+    std::string what = e.what();
+    for (char& ch : what) {
+      if (ch == '\n') ch = ' ';
+    }
+    std::fprintf(stderr, "softarm-controller: %s (see --help)\n", what.c_str());
+    *exit_code = 2;
+    return std::nullopt;
+  }
+  c.clock = clock == "sim" ? ClockMode::kSim : ClockMode::kWall;
+  return c;
+}
+
+}  // namespace softarm::daemon

@@ -1,0 +1,114 @@
+// The daemon's loop around the Controller (SPEC 4, 6).
+//
+//   wall  CLOCK_MONOTONIC, clock_nanosleep to absolute deadlines every 1/rate.
+//         A deadline that has already passed when the previous tick ends is
+//         skipped (counted in `overruns`), never caught up in a burst. The
+//         Controller's time is the deadline on the wall clock's scale: the
+//         CLOCK_REALTIME µs at start plus the monotonic time since, so it
+//         compares with mocap utimes (epoch µs) and never jumps.
+//   sim   one tick per <prefix>SIM_CLOCK, at the clock's utime (sim time),
+//         answered with <prefix>VALVE_CMD of the same seq. A repeated seq
+//         (the plant re-sends seq 0 until answered) gets the last command again
+//         without a tick; an older seq, or a utime not after the last, is
+//         ignored and counted.
+//
+// One tick: queued tasks (decoded, checked, submitted), the newest mocap and
+// contact inputs, Controller::tick, the command published; then, at
+// status_rate on the Controller's clock, the status; and WATCHDOG=1 when due.
+// Inputs are drained without blocking (wall: before the tick; sim: as they
+// arrive, in order, so the inputs published before a clock are in its tick).
+// After start-up the loop allocates nothing outside task handling (see
+// allocation_probe.hpp for how that is checked).
+#pragma once
+
+#include <csignal>
+#include <cstdint>
+#include <string>
+
+#include "allocation_probe.hpp"
+#include "command_publisher.hpp"
+#include "daemon_config.hpp"
+#include "daemon_counters.hpp"
+#include "input_channels.hpp"
+#include "lcm_bus.hpp"
+#include "sd_notify.hpp"
+#include "softarm/controller.hpp"
+#include "status_publisher.hpp"
+#include "task_conversion.hpp"
+#include "timing_stats.hpp"
+
+namespace softarm::daemon {
+
+enum class ClockMode { kWall, kSim };
+
+class ControlLoop {
+ public:
+  static constexpr int kMaxMessagesPerTick = 256;
+
+  ControlLoop(const DaemonConfig& config, ClockMode clock, LcmBus& bus, SdNotifier& notifier);
+
+  // Runs until *stop is set. wait_mask: the signal mask while waiting for
+  // LCM in sim mode (SIGINT/SIGTERM unblocked; they are blocked otherwise).
+  void run(const volatile std::sig_atomic_t* stop, const sigset_t& wait_mask);
+
+  // The configured safe action on <prefix>VALVE_CMD and a last status.
+  void shutdown();
+
+  uint64_t ticks() const { return controller_.status().tick; }
+  int64_t overruns() const { return overruns_; }
+  const TimingStats& timing() const { return timing_; }
+  const DaemonCounters& counters() const { return counters_; }
+
+ private:
+  void runWall(const volatile std::sig_atomic_t* stop);
+  void runSim(const volatile std::sig_atomic_t* stop, const sigset_t& wait_mask);
+  void onClock(const softarm::sim_clock_t& clock, int64_t received_ns);
+  void tick(int64_t now_utime, int64_t seq, int64_t start_ns);
+  void handleTasks(int64_t now_utime);
+  void noteControllerRejections();
+  void publishStatus();
+  void watchdog(int64_t now_ns);
+  int64_t wallUtime(int64_t monotonic_ns) const;
+
+  const DaemonConfig& config_;
+  ClockMode clock_;
+  LcmBus& bus_;
+  SdNotifier& notifier_;
+  AllocationProbe probe_;
+  Controller controller_;
+  int n_;
+  ChannelNames channels_;
+  DaemonCounters counters_;
+  CounterTable table_;
+  InputChannels inputs_;
+  CommandPublisher commands_;
+  StatusPublisher status_;
+  TimingStats timing_;
+
+  int64_t period_ns_;
+  int64_t period_us_;
+  int64_t status_period_us_;
+  int64_t next_status_utime_ = 0;
+  bool status_started_ = false;
+  int64_t next_watchdog_ns_ = 0;
+  int64_t last_tick_start_ns_ = -1;
+  int64_t overruns_ = 0;
+  int64_t wall_seq_ = 0;
+  int64_t last_seq_ = -1;
+  int64_t last_clock_utime_ = 0;
+  int64_t last_now_utime_ = 0;
+  int64_t last_task_utime_ = INT64_MIN;
+  uint64_t controller_rejections_seen_ = 0;
+  // Wall clock scale: CLOCK_REALTIME [µs] at monotonic_base_ns_.
+  int64_t realtime_base_us_ = 0;
+  int64_t monotonic_base_ns_ = 0;
+  // Allocation accounting (with the probe): thread count at loop start and in tasks.
+  uint64_t allocations_base_ = 0;
+  uint64_t task_allocations_ = 0;
+
+  softarm::task_command_t task_message_;
+  TaskRequest request_;
+  TaskRejection rejection_;
+};
+
+}  // namespace softarm::daemon

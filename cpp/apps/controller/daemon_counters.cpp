@@ -1,0 +1,144 @@
+#include "daemon_counters.hpp"
+
+#include <algorithm>
+#include <cstring>
+
+namespace softarm::daemon {
+
+const char* counterName(DaemonCounter c) {
+  switch (c) {
+    case DaemonCounter::kMocapBadFingerprint: return "mocap.bad_fingerprint";
+    case DaemonCounter::kMocapTruncated: return "mocap.truncated";
+    case DaemonCounter::kMocapTrailingBytes: return "mocap.trailing_bytes";
+    case DaemonCounter::kMocapBadCount: return "mocap.bad_count";
+    case DaemonCounter::kMocapTooManyBodies: return "mocap.too_many_bodies";
+    case DaemonCounter::kMocapSuperseded: return "mocap.superseded";
+    case DaemonCounter::kMocapOutOfOrder: return "mocap.time_backwards";
+    case DaemonCounter::kContactBadFingerprint: return "contact.bad_fingerprint";
+    case DaemonCounter::kContactTruncated: return "contact.truncated";
+    case DaemonCounter::kContactTrailingBytes: return "contact.trailing_bytes";
+    case DaemonCounter::kContactSuperseded: return "contact.superseded";
+    case DaemonCounter::kContactOutOfOrder: return "contact.time_backwards";
+    case DaemonCounter::kTaskBadFingerprint: return "task.bad_fingerprint";
+    case DaemonCounter::kTaskTruncated: return "task.truncated";
+    case DaemonCounter::kTaskTrailingBytes: return "task.trailing_bytes";
+    case DaemonCounter::kTaskBadCount: return "task.bad_count";
+    case DaemonCounter::kTaskTooLarge: return "task.too_large";
+    case DaemonCounter::kTaskQueueFull: return "task.queue_full";
+    case DaemonCounter::kTaskUnknownMode: return "task.unknown_mode";
+    case DaemonCounter::kTaskUnknownReference: return "task.unknown_reference";
+    case DaemonCounter::kTaskWrongSize: return "task.wrong_size";
+    case DaemonCounter::kTaskNonFinite: return "task.non_finite";
+    case DaemonCounter::kTaskInvalid: return "task.invalid";
+    case DaemonCounter::kTaskTimeBackwards: return "task.time_backwards";
+    case DaemonCounter::kTaskResetFault: return "task.reset_fault";
+    case DaemonCounter::kTaskResetFaultRefused: return "task.reset_fault_refused";
+    case DaemonCounter::kSimClockAccepted: return "sim_clock.accepted";
+    case DaemonCounter::kSimClockBadFingerprint: return "sim_clock.bad_fingerprint";
+    case DaemonCounter::kSimClockTruncated: return "sim_clock.truncated";
+    case DaemonCounter::kSimClockTrailingBytes: return "sim_clock.trailing_bytes";
+    case DaemonCounter::kSimClockRepeated: return "sim_clock.repeated";
+    case DaemonCounter::kSimClockStale: return "sim_clock.stale";
+    case DaemonCounter::kSimClockTimeBackwards: return "sim_clock.time_backwards";
+    case DaemonCounter::kSimClockGap: return "sim_clock.gap";
+    case DaemonCounter::kSimClockPeriodMismatch: return "sim_clock.period_mismatch";
+    case DaemonCounter::kLoopDrainLimit: return "loop.drain_limit";
+    case DaemonCounter::kLcmErrors: return "lcm.errors";
+    case DaemonCounter::kHeapAllocations: return "loop.heap_allocations";
+    case DaemonCounter::kTaskHeapAllocations: return "task.heap_allocations";
+    case DaemonCounter::kCount: break;
+  }
+  return "?";
+}
+
+void DaemonCounters::append(const char* text) {
+  const size_t room = kMaxRejectionText - last_rejection_.size();
+  last_rejection_.append(text, std::min(room, std::strlen(text)));
+}
+
+void DaemonCounters::reject(DaemonCounter c, const char* what, const char* detail) {
+  add(c);
+  last_rejection_.clear();
+  append(what);
+  if (detail != nullptr) {
+    append(": ");
+    append(detail);
+  }
+}
+
+void DaemonCounters::noteRejection(const char* what) {
+  last_rejection_.clear();
+  append(what);
+}
+
+DaemonCounter wireCounter(InputChannel channel, WireError error) {
+  using D = DaemonCounter;
+  switch (channel) {
+    case InputChannel::kMocap:
+      switch (error) {
+        case WireError::kBadFingerprint: return D::kMocapBadFingerprint;
+        case WireError::kTruncated: return D::kMocapTruncated;
+        case WireError::kTrailingBytes: return D::kMocapTrailingBytes;
+        case WireError::kTooMany: return D::kMocapTooManyBodies;
+        default: return D::kMocapBadCount;
+      }
+    case InputChannel::kContact:
+      switch (error) {
+        case WireError::kBadFingerprint: return D::kContactBadFingerprint;
+        case WireError::kTrailingBytes: return D::kContactTrailingBytes;
+        default: return D::kContactTruncated;
+      }
+    case InputChannel::kTask:
+      switch (error) {
+        case WireError::kBadFingerprint: return D::kTaskBadFingerprint;
+        case WireError::kTruncated: return D::kTaskTruncated;
+        case WireError::kTrailingBytes: return D::kTaskTrailingBytes;
+        case WireError::kTooMany: return D::kTaskTooLarge;
+        default: return D::kTaskBadCount;
+      }
+    case InputChannel::kSimClock:
+      switch (error) {
+        case WireError::kBadFingerprint: return D::kSimClockBadFingerprint;
+        case WireError::kTrailingBytes: return D::kSimClockTrailingBytes;
+        default: return D::kSimClockTruncated;
+      }
+  }
+  return D::kLcmErrors;
+}
+
+CounterTable::CounterTable(bool with_allocations) {
+  for (int c = 0; c < static_cast<int>(Counter::kCount); ++c) {
+    names_.emplace_back(softarm::counterName(static_cast<Counter>(c)));
+  }
+  for (int d = 0; d < static_cast<int>(DaemonCounter::kCount); ++d) {
+    const auto counter = static_cast<DaemonCounter>(d);
+    const bool allocation =
+        counter == DaemonCounter::kHeapAllocations || counter == DaemonCounter::kTaskHeapAllocations;
+    int row = -1;
+    if (!allocation || with_allocations) {
+      const char* name = counterName(counter);
+      for (size_t i = 0; i < names_.size(); ++i) {
+        if (names_[i] == name) row = static_cast<int>(i);
+      }
+      if (row < 0) {
+        row = static_cast<int>(names_.size());
+        names_.emplace_back(name);
+      }
+    }
+    row_of_daemon_[static_cast<size_t>(d)] = row;
+  }
+}
+
+void CounterTable::fill(const ControllerStatus& controller, const DaemonCounters& daemon,
+                        int64_t* values) const {
+  std::memset(values, 0, names_.size() * sizeof(int64_t));
+  for (size_t c = 0; c < controller.counters.size(); ++c) {
+    values[c] = static_cast<int64_t>(controller.counters[c]);
+  }
+  for (size_t d = 0; d < row_of_daemon_.size(); ++d) {
+    const int row = row_of_daemon_[d];
+    if (row >= 0) values[row] += static_cast<int64_t>(daemon.get(static_cast<DaemonCounter>(d)));
+  }
+}
+
+}  // namespace softarm::daemon

@@ -1,0 +1,118 @@
+// softarm-controller: the controller daemon (SPEC 6, issue 5). A thin shell:
+// the control math is the core's softarm::Controller; this binary reads the
+// config, wires LCM, runs the fixed-rate or lockstep loop, publishes status,
+// speaks sd_notify, and on SIGINT/SIGTERM commands the safe action and exits 0.
+//
+// Exit codes: 0 stopped by a signal (or --help / --print-config), 1 LCM could
+// not be started, 2 bad command line or config (one line naming the key).
+#include <signal.h>
+
+#include <cstdio>
+#include <exception>
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+#include "command_line.hpp"
+#include "config_printer.hpp"
+#include "control_loop.hpp"
+#include "daemon_config.hpp"
+#include "lcm_bus.hpp"
+#include "realtime_setup.hpp"
+#include "sd_notify.hpp"
+#include "softarm/config_error.hpp"
+
+namespace {
+
+volatile std::sig_atomic_t g_stop = 0;
+
+void onSignal(int) { g_stop = 1; }
+
+// Exactly one line on stderr, whatever the message holds.
+int fail(int code, std::string message) {
+  for (char& ch : message) {
+    if (ch == '\n' || ch == '\r') ch = ' ';
+  }
+  std::fprintf(stderr, "softarm-controller: %s\n", message.c_str());
+  return code;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace softarm::daemon;
+  int exit_code = 0;
+  const auto options = parseCommandLine(argc, argv, &exit_code);
+  if (!options) return exit_code;
+
+  DaemonConfig config;
+  try {
+    config = loadDaemonConfig(options->config_path);
+    if (options->lcm_url) {
+      validateLcmUrl("command line", "--lcm-url", *options->lcm_url);
+      config.lcm.url = *options->lcm_url;
+    }
+  } catch (const softarm::ConfigError& e) {
+    return fail(2, e.what());
+  }
+  if (options->print_config) {
+    std::fputs(effectiveConfigYaml(config).c_str(), stdout);
+    return std::fflush(stdout) == 0 ? 0 : 1;
+  }
+
+  // SIGINT/SIGTERM only set the flag. Wall mode: they interrupt the sleep;
+  // sim mode: they stay blocked except inside ppoll, so none is missed.
+  struct sigaction action {};
+  action.sa_handler = onSignal;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+  sigset_t wait_mask;
+  sigemptyset(&wait_mask);
+  if (options->clock == ClockMode::kSim) {
+    sigset_t blocked;
+    sigemptyset(&blocked);
+    sigaddset(&blocked, SIGINT);
+    sigaddset(&blocked, SIGTERM);
+    sigprocmask(SIG_BLOCK, &blocked, &wait_mask);
+    sigdelset(&wait_mask, SIGINT);
+    sigdelset(&wait_mask, SIGTERM);
+  }
+
+  SdNotifier notifier;
+  if (!notifier.problem().empty()) {
+    std::fprintf(stderr, "softarm-controller: warning: sd_notify disabled: %s\n", notifier.problem().c_str());
+  }
+  try {
+    LcmBus bus(config.lcm.url);
+    // On the heap: its timing histograms are ~0.6 MB.
+    auto loop_owner = std::make_unique<ControlLoop>(config, options->clock, bus, notifier);
+    ControlLoop& loop = *loop_owner;
+    // After every allocation of the start-up, before the first tick.
+    applyRealtime(options->rt_priority, options->lock_memory);
+    const bool sim = options->clock == ClockMode::kSim;
+    std::fprintf(stderr, "softarm-controller: %s clock, %g Hz, %d segments, LCM %s, channels %s*\n",
+                 sim ? "sim" : "wall", config.controller.rate,
+                 static_cast<int>(config.controller.robot.model.lengths.size()), config.lcm.url.c_str(),
+                 config.lcm.channel_prefix.c_str());
+    notifier.notify(sim ? "READY=1\nSTATUS=running, sim clock" : "READY=1\nSTATUS=running, wall clock");
+    loop.run(&g_stop, wait_mask);
+    loop.shutdown();
+    notifier.notify("STOPPING=1");
+    const TimingSummary compute = loop.timing().sinceStart(TimingStats::kCompute);
+    const TimingSummary wake = loop.timing().sinceStart(TimingStats::kWakeLatency);
+    std::fprintf(stderr,
+                 "softarm-controller: stopped after %llu ticks, %lld overruns; compute p50 %.1f "
+                 "p99 %.1f max %.1f us; wake-up latency p50 %.1f p99 %.1f max %.1f us\n",
+                 static_cast<unsigned long long>(loop.ticks()), static_cast<long long>(loop.overruns()),
+                 compute.p50_us, compute.p99_us, compute.max_us, wake.p50_us, wake.p99_us, wake.max_us);
+    return 0;
+  } catch (const softarm::ConfigError& e) {
+    return fail(2, e.what());
+  } catch (const std::invalid_argument& e) {
+    // The core's own validation of a value the config loader let through.
+    return fail(2, std::string(options->config_path) + ": " + e.what());
+  } catch (const std::exception& e) {
+    return fail(1, e.what());
+  }
+}

@@ -1,0 +1,34 @@
+// Checks of a received LCM payload's layout before the generated decode()
+// touches it. The generated C++ decoders trust the wire: they resize vectors
+// to the counts they read (a negative or huge num_* means std::length_error or
+// an allocation of gigabytes) and a string length of 0 makes assign() throw.
+// Walking the layout first — fingerprint, every count against the bytes that
+// remain, string terminators, exact total size — makes decode() safe and
+// bounded by the datagram, and names what is wrong with a bad message.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+namespace softarm::daemon {
+
+enum class WireError {
+  kNone,
+  kBadFingerprint,  // another type, or garbage
+  kTruncated,       // shorter than its own counts say
+  kTrailingBytes,   // longer than its own counts say
+  kBadCount,        // a negative count or string length, a string without its terminator
+  kTooMany,         // a count above the daemon's limit for that array
+};
+
+const char* toString(WireError e);  // "bad_fingerprint", "truncated", ...
+
+// Limits of what the daemon accepts (and preallocates for).
+inline constexpr int32_t kMaxMocapBodies = 256;
+
+WireError checkMocapFrame(const void* data, size_t size);
+WireError checkContactSensor(const void* data, size_t size);
+WireError checkSimClock(const void* data, size_t size);
+WireError checkTaskCommand(const void* data, size_t size);
+
+}  // namespace softarm::daemon
