@@ -16,6 +16,7 @@ import pytest
 from scipy import signal
 
 import softarm
+from closed_loop_support import SemiImplicitArm
 
 # ---------------------------------------------------------------------------
 # helpers
@@ -335,37 +336,23 @@ def plant_model():
 
 
 def closed_loop(reference, integral_gain, duration, substeps=2):
-    """q(t), q̄(t) at 1 kHz: controller → filter → pressures → plant.
-
-    The plant's damping-dominated fast modes (eigenvalues near −9e5 s⁻¹ with
-    I_i = 0) rule out explicit Runge–Kutta at these steps; the plant is
-    advanced by linearly implicit Euler, ddq from forward_dynamics and the
-    step matrix B + h D + h² K for stability (a W-method: consistent whatever
-    the matrix, exact at equilibria). Halving the step changes E by < 1e-4 rad.
-    """
+    """q(t), q̄(t) at 1 kHz: controller → filter → pressures → plant (the
+    linearly implicit integration of closed_loop_support.SemiImplicitArm)."""
     nominal = softarm.Model(**NOMINAL)
-    plant = plant_model()
+    plant = SemiImplicitArm(plant_model(), DT, substeps)
     ctrl = softarm.CurvatureController(nominal, integral_gain, INTEGRAL_LIMIT)
     filt = softarm.TorqueFilter(OMEGA_N, ZETA, DT, n=N)
     mapping = softarm.PressureMapping(ALPHA, DT)
-    k_p, d_p = plant.stiffness(), plant.damping()
-    h = DT / substeps
-    q, dq = np.zeros(N), np.zeros(N)
     steps = int(round(duration / DT))
     qs, refs = np.empty((steps, N)), np.empty((steps, N))
     saturated = 0
     for s in range(steps):
         q_ref, dq_ref, ddq_ref = reference.evaluate(s * DT)
-        tau = ctrl.compute(q, dq, q_ref, dq_ref, ddq_ref, True, DT)
+        tau = ctrl.compute(plant.q, plant.dq, q_ref, dq_ref, ddq_ref, True, DT)
         pressures = mapping.map(filt.step(tau))
         saturated += mapping.any_saturated
-        tau_applied = mapping.torque_from_pressures(pressures)  # held over the period
-        for _ in range(substeps):
-            ddq = plant.forward_dynamics(q, dq, tau_applied)
-            b = plant.inertia(q)
-            dq = dq + np.linalg.solve(b + h * d_p + h * h * k_p, h * (b @ ddq))
-            q = q + h * dq
-        qs[s], refs[s] = q, q_ref
+        plant.step(mapping.torque_from_pressures(pressures))  # held over the period
+        qs[s], refs[s] = plant.q, q_ref
     assert saturated == 0
     return qs, refs
 

@@ -26,7 +26,7 @@ import pytest
 
 from daemon_support import (MOCAP, N, TASK, WALL_DAEMON_ARGS, WALL_PLANT_PRIORITY, S, Session, V,
                             constant_curvature, counters, effective_config, mocap_frame, preload_library)
-from daemon_support import controller_binary
+from daemon_support import CONTROLLER_CONFIG, controller_binary
 from lcm_netns import REPO_ROOT, build_dir, netns  # noqa: F401 (fixture)
 
 CONFIG = effective_config()
@@ -161,8 +161,16 @@ def test_wall_clock_plant_killed_then_restarted(session):
 
 
 # ---- status: every field, and timing figures that agree with the command stream ----------------
-def test_wall_clock_status_fields_and_timing(session):
-    session.start_daemon(clock_mode="wall", extra_args=WALL_DAEMON_ARGS)
+def test_wall_clock_status_fields_and_timing(session, tmp_path):
+    # This test is about the status fields and the loop timing, not faults
+    # (test_daemon_faults.py): a 1 s mocap timeout keeps a wall-clock plant
+    # stalled by machine load from ending the task.
+    relaxed = tmp_path / "controller.yaml"
+    relaxed.write_text(CONTROLLER_CONFIG.read_text()
+                       .replace("robot_file: robot.yaml",
+                                f"robot_file: {CONTROLLER_CONFIG.parent / 'robot.yaml'}")
+                       .replace("mocap_timeout: 0.05", "mocap_timeout: 1.0"))
+    session.start_daemon(config=relaxed, clock_mode="wall", extra_args=WALL_DAEMON_ARGS)
     session.start_plant(clock_mode="wall", fifo_priority=WALL_PLANT_PRIORITY)
     session.wait_status(lambda s: s.mocap_age < 0.05, 10.0, "mocap")
     session.send(TASK, constant_curvature([-0.1] * N, True, utime=1))
@@ -175,7 +183,7 @@ def test_wall_clock_status_fields_and_timing(session):
     assert len(end.pressures) == 2 * N
     np.testing.assert_allclose(end.q_ref, [-0.1] * N)
     assert end.task_mode == 1 and end.tick > 2000  # MODE_CURVATURE
-    assert 0.0 <= end.mocap_age < 0.05
+    assert 0.0 <= end.mocap_age < 1.0  # fresh: within the (relaxed) timeout
     assert end.transitions_total >= end.num_transitions == len(end.transitions) >= 1
     assert end.transitions[-1].reason == "task CURVATURE"
     # Loop timing [us]: absolute 1 kHz deadlines, so the period's median is the period.

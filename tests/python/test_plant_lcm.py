@@ -159,7 +159,11 @@ def run_scenario(tmp, plant_args, controller=None, timeout=60):
                f"for i in $(seq 200); do [ -f {tmp}/ready ] && break; sleep 0.05; done\n")
     script = textwrap.dedent(f"""\
         ip link set lo up && ip route add 224.0.0.0/4 dev lo || exit 90
-        lcm-logger --lcm-url='{URL}' {tmp}/logger.lcmlog >{tmp}/logger.out 2>&1 & LOGGER=$!
+        # lcm-logger keeps a short per-subscription queue and drops when it
+        # lags the as-fast-as-possible lockstep; real-time priority keeps it
+        # ahead on a loaded machine (root here; plain priority otherwise).
+        RT=""; chrt -f 20 true 2>/dev/null && RT="chrt -f 20"
+        $RT lcm-logger -q --lcm-url='{URL}' {tmp}/logger.lcmlog >{tmp}/logger.out 2>&1 & LOGGER=$!
         for i in $(seq 200); do [ -f {tmp}/logger.lcmlog ] && break; sleep 0.05; done
         sleep 0.3
         {ctl}
@@ -168,7 +172,11 @@ def run_scenario(tmp, plant_args, controller=None, timeout=60):
         echo $? >{tmp}/plant.rc
         end=$(date +%s.%N)
         echo "$start $end" >{tmp}/plant.time
-        sleep 0.2
+        # Let the logger drain what it has queued: stop only once its file
+        # has not grown for 0.3 s (at most 10 s; a loaded machine lags).
+        last=-1; for i in $(seq 100); do
+          size=$(stat -c %s {tmp}/logger.lcmlog); [ "$size" = "$last" ] && break
+          last=$size; sleep 0.3; done
         [ -n "$CTL" ] && kill -INT $CTL && wait $CTL
         kill -INT $LOGGER; wait $LOGGER
         exit 0

@@ -5,15 +5,15 @@ from __future__ import annotations
 import argparse
 import sys
 
+from softarm import harness_cli
 from softarm.bench import report as bench_report
+from softarm.identify import command as identify_command
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="softarm", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
-    demo = sub.add_parser("demo", help="simulate the nominal arm (open loop for now) and print the response")
-    demo.add_argument("--config", default=None, help="robot config (default: config/robot.yaml)")
-    demo.add_argument("--duration", type=float, default=3.0, help="simulated seconds")
+    harness_cli.add_subcommands(sub)  # demo, run, plot, spy
     bench = sub.add_parser("bench", help="benchmark the model terms against the numpy reference, "
                                          "write docs/BENCHMARKS.md and print the table")
     bench_report.add_arguments(bench)
@@ -21,11 +21,14 @@ def main(argv: list[str] | None = None) -> int:
                        help="instead, the daemon section (softarm.bench.daemon): 60 s (--quick: 10 s) at "
                             "1 kHz in wall mode against the plant")
     bench.add_argument("--duration", type=float, default=None, help="--daemon: seconds of the run")
+    identify = sub.add_parser("identify", help="identify k, d, alpha per segment from a pulse-train "
+                                               "log and write a robot config (or --excite: write one)")
+    identify_command.add_arguments(identify)
     args = parser.parse_args(argv)
-    if args.command == "demo":
-        from softarm.demo import run_open_loop_demo
-
-        return run_open_loop_demo(config=args.config, duration=args.duration)
+    if args.command in harness_cli.COMMANDS:
+        return harness_cli.run(args)
+    if args.command == "identify":
+        return identify_command.run_from_args(args)
     if args.command == "bench":
         if args.daemon:
             from softarm.bench import daemon as bench_daemon

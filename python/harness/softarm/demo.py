@@ -1,72 +1,84 @@
-"""`softarm demo` while the closed loop does not exist yet: the nominal arm in
-open loop.
+"""`softarm demo`: the paper's two experiments, closed loop, on the simulated arm.
 
-A step of differential chamber pressure on every segment (chamber a up, b
-down around p_bias) is mapped to torques by the core's pressure mapping and
-the arm is integrated with SciPy's solve_ivp through the core's forward
-dynamics. The response is printed next to the static equilibrium K q = τ the
-model predicts (gravity is zero on the level plane).
+softarm-plant (the "true" arm: stiffness +20 %, damping +30 %, actuator gain
+−10 %, masses +10 % off the controller's nominal model), the real daemon
+softarm-controller, both in sim clock (lockstep: deterministic, independent of
+the machine's load), and lcm-logger, started and wired by the harness from
+config/scenarios/curvature_tracking.yaml and surface_following.yaml:
+
+1. curvature tracking of q̄_i(t) = π/20 − π/24 cos(2πt/3) without and with the
+   integral term: per-segment RMS and E, next to the paper's hardware figures;
+2. surface following (Algorithm 1) on the circle and on the wall.
+
+Writes runs/<timestamp>-demo/<scenario>/<run>/ (the .lcmlog, the configs used,
+metrics.json, plots) and prints the tables. Exit code 0 when every acceptance
+check passed.
 """
 
 from __future__ import annotations
 
-import pathlib
 import time
+from pathlib import Path
+from typing import Callable, Optional
 
-import numpy as np
+from softarm import paths
+
+__all__ = ["run_demo", "DEMO_SCENARIOS"]
+
+DEMO_SCENARIOS = ("curvature_tracking", "surface_following")
+
+# The notes' hardware results (5-segment arm, mocap feedback), for comparison.
+PAPER_E_WITHOUT, PAPER_E_WITH = 0.1311, 0.0935
 
 
-def _repo_config(name: str) -> str:
-    here = pathlib.Path(__file__).resolve()
-    for parent in [pathlib.Path.cwd(), *here.parents]:
-        candidate = parent / "config" / name
-        if candidate.is_file():
-            return str(candidate)
-    raise FileNotFoundError(f"config/{name} not found (run from the repository)")
+def run_demo(out_root: Optional[Path] = None, build: bool = True, network_mode: str = "auto",
+             plots: bool = True, say: Callable[[str], None] = print) -> int:
+    from softarm.harness import Harness
+    from softarm.metrics import format_checks
+    from softarm.processes import still_running
 
+    start = time.monotonic()
+    say("softarm demo: the paper's experiments closed loop — softarm-plant + softarm-controller "
+        "(sim clock, lockstep) + lcm-logger")
+    if build:
+        say(f"build: checking softarm-plant and softarm-controller in {paths.build_dir()}")
+        paths.ensure_built(say=lambda line: say(f"build: {line}"))
+    root = Path(out_root) if out_root is not None else paths.repo_root() / "runs"
+    directory = root / f"{time.strftime('%Y%m%d-%H%M%S')}-demo"
 
-def run_open_loop_demo(config: str | None = None, duration: float = 3.0,
-                       step_kpa: float = 20.0) -> int:
-    from scipy.integrate import solve_ivp
+    def progress(line: str) -> None:
+        say("  " + line)
 
-    import softarm
-
-    config = config or _repo_config("robot.yaml")
-    model = softarm.Model.from_config(config)
-    n = model.n
-    alpha = softarm.load_robot_config(config)["actuator_gain"]
-    mapping = softarm.PressureMapping(alpha, 1e-3)
-    p_bias = 50.0
-    pressures = np.empty(2 * n)
-    pressures[0::2] = p_bias + step_kpa / 2
-    pressures[1::2] = p_bias - step_kpa / 2
-    tau = mapping.torque_from_pressures(pressures)
-
-    def rhs(_t, x):
-        q, dq = x[:n], x[n:]
-        return np.concatenate([dq, model.forward_dynamics(q, dq, tau)])
-
-    print(f"softarm demo (open loop): {n} segments from {config}")
-    print(f"  pressure step: chamber a {p_bias + step_kpa / 2:.0f} kPa, chamber b "
-          f"{p_bias - step_kpa / 2:.0f} kPa on every segment -> tau = {tau[0]:.4f} N m")
-    t_eval = np.linspace(0.0, duration, 13)
-    start = time.perf_counter()
-    # The straight arm is stiff (B nearly singular): an implicit integrator.
-    sol = solve_ivp(rhs, (0.0, duration), np.zeros(2 * n), method="Radau", t_eval=t_eval,
-                    rtol=1e-8, atol=1e-10)
-    wall = time.perf_counter() - start
-    if not sol.success:
-        print(f"integration failed: {sol.message}")
-        return 1
-    header = "   t [s] " + " ".join(f"  q{i + 1} [rad]" for i in range(n)) + "   tip x, y [m]"
-    print(header)
-    for k, t in enumerate(sol.t):
-        q = sol.y[:n, k]
-        tip = model.tip_position(q)
-        print(f"  {t:6.2f} " + " ".join(f"{v:10.4f}" for v in q) + f"   {tip[0]:.4f}, {tip[1]:.4f}")
-    q_static = np.linalg.solve(model.stiffness(), tau - model.gravity(sol.y[:n, -1]))
-    print("  static equilibrium K q = tau: " + " ".join(f"{v:.4f}" for v in q_static))
-    print(f"  final error to equilibrium: {np.abs(sol.y[:n, -1] - q_static).max():.2e} rad "
-          f"({wall:.2f} s wall)")
-    print("The closed-loop demo (daemon + plant) replaces this once they exist.")
-    return 0
+    harness = Harness(progress=progress, network_mode=network_mode, plots=plots)
+    results = []
+    for number, name in enumerate(DEMO_SCENARIOS, start=1):
+        scenario = paths.scenario_path(name)
+        say("")
+        say(f"== {number}. {name} ({scenario.relative_to(paths.repo_root())}) ==")
+        result = harness.run(scenario, directory=directory / name)
+        results.append(result)
+        say("")
+        say(result.table())
+        if name == "curvature_tracking":
+            runs = result.runs
+            e0, e1 = runs["without_integral"].metrics["E"], runs["with_integral"].metrics["E"]
+            say(f"  paper (hardware, notes): E = {PAPER_E_WITHOUT} rad without, {PAPER_E_WITH} rad with the "
+                f"integral ({100 * (PAPER_E_WITH / PAPER_E_WITHOUT - 1):+.0f} %); here: {e0:.4f} -> {e1:.4f} rad "
+                f"({100 * (e1 / e0 - 1):+.0f} %)")
+        say(format_checks(result.checks))
+    say("")
+    started = harness.started
+    left = [p.pid for p in still_running(started)]
+    passed = all(r.passed for r in results)
+    say(f"processes: {len(started)} started, {len(left)} left running" +
+        (f" ({left})" if left else ""))
+    say(f"files: {directory}/ (logs *.lcmlog, configs, metrics.json, plots *.png)")
+    for r in results:
+        for p in r.plots:
+            say(f"  {p}")
+        for run in r.runs.values():
+            for p in run.analysis.plots:
+                say(f"  {p}")
+    say(f"demo {'passed' if passed and not left else 'FAILED'}: every acceptance check "
+        f"{'passed' if passed else 'did not pass'}; {time.monotonic() - start:.1f} s wall")
+    return 0 if passed and not left else 1

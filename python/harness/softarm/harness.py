@@ -1,0 +1,428 @@
+"""The closed-loop harness: plant + daemon + logger, wired from one scenario file.
+
+For each run of a scenario (softarm.scenario), in a directory of its own:
+
+1. the effective configs are written and checked, the tasks built and checked
+   against an in-process Controller (softarm.runconfig) — before any process;
+2. in a private network namespace when one can be made (else on the host with
+   ttl=0 and a port of its own; the first progress line says which):
+   lcm-logger, then softarm-controller (ready once it reports its clock), then
+   softarm-plant, each in a process group of its own (softarm.processes);
+3. the scenario's task commands go out on SOFTARM_TASK at their times on the
+   run's clock (sim: the plant's SOFTARM_SIM_CLOCK), not before the controller
+   reports a fresh estimate (a task before the first mocap frame would fault);
+   state transitions are reported as they happen;
+4. when the plant has run its duration: the logger catches up, the daemon is
+   stopped (SIGTERM: safe command, exit 0), then the logger (SIGINT). On any
+   failure, timeout or Ctrl-C every process is stopped the same way
+   (SIGKILL after a grace) and waited for: nothing is left behind;
+5. the log is evaluated (softarm.analysis): metrics.json and plots beside it.
+
+Then the scenario's acceptance is checked over its runs and written with the
+comparison table into the scenario's directory (runs/<timestamp>-<name>/).
+"""
+
+from __future__ import annotations
+
+import os
+import select
+import shutil
+import signal
+import tempfile
+import time
+from dataclasses import dataclass, field
+from datetime import datetime
+from pathlib import Path
+from typing import Any, Callable, Dict, List, Optional, Sequence, Union
+
+from softarm import metrics as M
+from softarm import paths
+from softarm.analysis import Analysis, analyze, write_json
+from softarm.logs import STATE_NAMES
+from softarm.netns import network
+from softarm.processes import ProcessId, Supervisor, wait_for_file
+from softarm.runconfig import PreparedRun, prepare_run
+from softarm.scenario import Scenario, load_scenario
+
+__all__ = ["Harness", "HarnessError", "RunResult", "ScenarioResult", "run_scenario"]
+
+
+class HarnessError(RuntimeError):
+    """A run did not complete: which process did what, with its stderr."""
+
+
+@dataclass
+class RunResult:
+    name: str
+    directory: Path
+    log: Path
+    network: str
+    wall_seconds: float
+    sim_seconds: float
+    analysis: Optional[Analysis] = None
+
+    @property
+    def metrics(self) -> Dict[str, Any]:
+        return self.analysis.metrics if self.analysis else {}
+
+
+@dataclass
+class ScenarioResult:
+    scenario: Scenario
+    directory: Path
+    runs: Dict[str, RunResult]
+    checks: List[Dict[str, Any]] = field(default_factory=list)
+    plots: List[Path] = field(default_factory=list)
+
+    @property
+    def passed(self) -> bool:
+        return all(c["passed"] for c in self.checks)
+
+    def table(self) -> str:
+        return M.format_comparison(self.scenario.experiment, {k: r.metrics for k, r in self.runs.items()})
+
+
+class _Monitor:
+    """The harness's own LCM side: the run's clock, the daemon's status, the task channel."""
+
+    def __init__(self, url: str, clock: str):
+        import lcm
+
+        from softarm.controller_status_t import controller_status_t
+        from softarm.sim_clock_t import sim_clock_t
+
+        self.lcm = lcm.LCM(url)
+        self.clock = clock
+        self.sim_utime: Optional[int] = None
+        self.status = None
+        self.statuses = 0
+        self.transitions: Dict[tuple, Any] = {}
+        self.new_transitions: List[Any] = []
+        self.wall_start: Optional[float] = None
+
+        def on_status(_channel, data):
+            s = controller_status_t.decode(data)
+            self.status = s
+            self.statuses += 1
+            for tr in s.transitions:
+                key = (tr.utime, tr.from_state, tr.to_state, tr.reason)
+                if key not in self.transitions:
+                    self.transitions[key] = tr
+                    self.new_transitions.append(tr)
+
+        def on_clock(_channel, data):
+            self.sim_utime = sim_clock_t.decode(data).utime
+
+        self._subs = [self.lcm.subscribe("SOFTARM_STATUS", on_status)]
+        if clock == "sim":
+            self._subs.append(self.lcm.subscribe("SOFTARM_SIM_CLOCK", on_clock))
+
+    def now(self) -> Optional[float]:
+        """The run's time [s]: the sim clock, or wall seconds since the plant started."""
+        if self.clock == "sim":
+            return None if self.sim_utime is None else self.sim_utime * 1e-6
+        return None if self.wall_start is None else time.monotonic() - self.wall_start
+
+    def pump(self, timeout: float, limit: int = 500) -> None:
+        fd = self.lcm.fileno()
+        handled = 0
+        wait = timeout
+        while handled < limit and select.select([fd], [], [], wait)[0]:
+            self.lcm.handle()
+            handled += 1
+            wait = 0.0
+
+    def publish(self, channel: str, message) -> None:
+        self.lcm.publish(channel, message.encode())
+
+    def close(self) -> None:
+        for s in self._subs:
+            self.lcm.unsubscribe(s)
+        self._subs.clear()
+        self.lcm = None
+
+
+def _timestamp() -> str:
+    return datetime.now().strftime("%Y%m%d-%H%M%S")
+
+
+class Harness:
+    """Runs scenarios. progress: called with one line per phase (default: print)."""
+
+    def __init__(self, out_root: Union[str, Path, None] = None, progress: Callable[[str], None] = print,
+                 network_mode: str = "auto", plots: bool = True, grace: float = 3.0,
+                 progress_every: float = 5.0, host_url: Optional[str] = None):
+        self.out_root = Path(out_root) if out_root is not None else None
+        self.say = progress
+        self.network_mode = network_mode
+        self.host_url = host_url
+        self.plots = plots
+        self.grace = grace
+        self.progress_every = progress_every
+        self.last_supervisor: Optional[Supervisor] = None
+        self.started: List[ProcessId] = []  # every process any run started (to check none is left)
+
+    # -- the scenario -------------------------------------------------------------------------
+    def run(self, scenario: Union[Scenario, str, Path], directory: Optional[Path] = None,
+            only: Optional[Sequence[str]] = None) -> ScenarioResult:
+        if not isinstance(scenario, Scenario):
+            scenario = load_scenario(scenario)
+        runs = [r for r in scenario.runs if only is None or r.name in only]
+        if directory is None:
+            root = self.out_root or (paths.repo_root() / "runs")
+            directory = root / f"{_timestamp()}-{scenario.name}"
+            k = 1
+            while directory.exists():
+                k += 1
+                directory = root / f"{_timestamp()}-{scenario.name}-{k}"
+        directory = Path(directory)
+        # Everything that can be checked is checked before the first process starts.
+        prepared = [prepare_run(scenario, r, directory / r.name) for r in runs]
+        binaries = {
+            "plant": paths.binary("softarm-plant"),
+            "controller": paths.binary("softarm-controller"),
+            "logger": paths.system_program("lcm-logger", "liblcm-bin"),
+        }
+        result = ScenarioResult(scenario, directory, {})
+        for p in prepared:
+            result.runs[p.run.name] = self.run_prepared(p, binaries)
+        self._conclude(result, prepared)
+        return result
+
+    def _conclude(self, result: ScenarioResult, prepared: List[PreparedRun]) -> None:
+        scenario = result.scenario
+        runs = {k: r.metrics for k, r in result.runs.items()}
+        epsilon = prepared[0].contact.epsilon if prepared else None
+        names = set(runs)
+        acceptance = dict(scenario.acceptance)
+        if "E_reduction" in acceptance and not {acceptance["E_reduction"]["baseline"],
+                                                acceptance["E_reduction"]["improved"]} <= names:
+            del acceptance["E_reduction"]  # a partial run (only=...) cannot compare
+        result.checks = M.check_acceptance(scenario.experiment, acceptance, runs,
+                                           epsilon if scenario.experiment == "surface" else None)
+        if self.plots and scenario.experiment == "curvature" and len(result.runs) > 1:
+            from softarm.plots import plot_curvature
+
+            result.plots.append(plot_curvature(
+                {k: (r.analysis.log, r.metrics) for k, r in result.runs.items()},
+                result.directory / "comparison.png"))
+        write_json(result.directory / "metrics.json", {
+            "scenario": scenario.name,
+            "scenario_file": str(scenario.path),
+            "experiment": scenario.experiment,
+            "runs": runs,
+            "checks": result.checks,
+            "passed": result.passed,
+        })
+        (result.directory / "table.txt").write_text(result.table() + "\n\n" + M.format_checks(result.checks) + "\n")
+
+    # -- one run ------------------------------------------------------------------------------
+    def run_prepared(self, p: PreparedRun, binaries: Dict[str, Path]) -> RunResult:
+        label = f"{p.scenario.name}/{p.run.name}"
+        log_path = p.directory / f"{p.scenario.name}-{p.run.name}.lcmlog"
+        started = time.monotonic()
+        try:
+            description, sim_end = self._execute(p, binaries, log_path, label)
+        except BaseException as e:
+            (p.directory / "error.txt").write_text(f"{type(e).__name__}: {e}\n")
+            raise
+        wall = time.monotonic() - started
+        result = RunResult(p.run.name, p.directory, log_path, description, wall, sim_end)
+        analysis = analyze(log_path, p.scenario.experiment, p.scenario.window, p.controller_config,
+                           p.plant_config, p.directory, p.run.name, plots=self.plots,
+                           sent_tasks=[t.message for t in p.messages])
+        lost, kept = analysis.log.missing_plant_states, len(analysis.log.truth_seq)
+        tasks_lost = analysis.metrics["tasks_not_in_log"]
+        if lost or tasks_lost:
+            self.say(f"[{label}] note: lcm-logger missed {lost} of {kept} plant states"
+                     + (f" and {tasks_lost} task(s)" if tasks_lost else "")
+                     + f" on the busy bus; the metrics use the plant's own log ({_plant_log(log_path).name})")
+        analysis.metrics.update({"network": description, "wall_seconds": wall, "sim_seconds": sim_end,
+                                 "clock": p.scenario.clock, "seed": p.run.seed})
+        write_json(p.directory / "metrics.json", analysis.metrics)
+        result.analysis = analysis
+        return result
+
+    def _execute(self, p: PreparedRun, binaries: Dict[str, Path], log_path: Path, label: str):
+        say = lambda text: self.say(f"[{label}] {text}")  # noqa: E731
+        # The logger writes to memory (tmpfs) while the run lasts: a write-back
+        # stall of the disk blocks it for 100+ ms (its flush holds the lock its
+        # receive path needs) and the messages of that moment are lost. The
+        # file moves into the run directory afterwards, also when the run fails.
+        staging = Path(tempfile.mkdtemp(prefix=f"softarm-log-{os.getpid()}-", dir=_memory_dir()))
+        live = staging / log_path.name
+        try:
+            return self._execute_in_network(p, binaries, live, label, say)
+        finally:
+            for f in (live, _plant_log(live)):
+                if f.exists():
+                    shutil.move(str(f), str(log_path.parent / f.name))
+            shutil.rmtree(staging, ignore_errors=True)
+
+    def _execute_in_network(self, p: PreparedRun, binaries: Dict[str, Path], log_path: Path, label: str,
+                            say) -> tuple:
+        with network(self.network_mode, self.host_url) as net:
+            say(f"network: {net.description}")
+            monitor: Optional[_Monitor] = None
+            with Supervisor(p.directory, self.grace, on_start=self.started.append) as sup:
+                self.last_supervisor = sup
+                try:
+                    monitor = _Monitor(_with_receive_buffer(net.url), p.scenario.clock)
+                    sim_end = self._supervise(p, binaries, log_path, net.url, sup, monitor, say)
+                    return net.description, sim_end
+                finally:
+                    if monitor is not None:
+                        monitor.close()
+
+    def _supervise(self, p: PreparedRun, binaries, log_path: Path, url: str, sup: Supervisor,
+                   monitor: _Monitor, say) -> float:
+        """Runs the processes of one run to the plant's end; returns the simulated seconds."""
+        scenario, run = p.scenario, p.run
+        plant_log = _plant_log(log_path)
+        deadline = time.monotonic() + scenario.wall_timeout
+
+        def failed(what: str, child) -> HarnessError:
+            rc = child.returncode()
+            state = f"exited with code {rc}" if rc is not None else "is still running"
+            return HarnessError(f"{p.scenario.name}/{run.name}: {what}: {child.name} {state}; its stderr "
+                                f"({child.stderr_path}):\n{child.stderr_tail(12)}")
+
+        # The logger is outside the lockstep: in sim clock mode it hears ~17 000
+        # messages per wall second while the plant and the daemon keep both
+        # cores busy, and LCM drops what it cannot dispatch in time (measured:
+        # 1-8 % of the messages). Under SCHED_FIFO (it only wakes for data) it
+        # keeps up and the log is complete; the kernel buffer is enlarged too.
+        # -q: its once-a-second summary line goes to a file on disk, and a stalled
+        # write of it stalls the logger (its drops were seen right then).
+        logger = sup.start("lcm-logger", [binaries["logger"], "-q", f"--lcm-url={_with_receive_buffer(url)}",
+                                          log_path], stop_signal=signal.SIGINT, fifo_priority=5)
+        if not wait_for_file(log_path, 10.0, alive=logger.running):
+            raise failed("the logger did not open its log", logger)
+        if not logger.realtime:
+            say("warning: lcm-logger runs without real-time priority (SCHED_FIFO not permitted): the "
+                "log may miss messages (metrics.json counts missing plant states)")
+        controller = sup.start("softarm-controller", [binaries["controller"], "--config", p.controller_config,
+                                                      "--clock", scenario.clock, "--lcm-url", url])
+        # It prints this line once its LCM subscriptions are made.
+        ready, ready_deadline = f"softarm-controller: {scenario.clock} clock", time.monotonic() + 15.0
+        while ready not in controller.stderr():
+            if not controller.running():
+                raise failed("the controller did not start", controller)
+            if time.monotonic() > ready_deadline:
+                raise failed("the controller did not report ready within 15 s", controller)
+            time.sleep(0.01)
+        # The plant also records what it publishes and the commands it applies
+        # (--log): a complete record of the truth, whatever the logger drops.
+        plant = sup.start("softarm-plant", [binaries["plant"], "--config", p.plant_config, "--clock",
+                                            scenario.clock, "--lcm-url", url, "--duration",
+                                            repr(scenario.duration), "--seed", str(run.seed),
+                                            "--expect-segments", str(p.n), "--log", plant_log])
+        monitor.wall_start = time.monotonic()
+        say(f"started lcm-logger, softarm-controller and softarm-plant ({scenario.clock} clock, "
+            f"{scenario.duration:g} s, seed {run.seed})")
+        pending = list(p.messages)
+        next_progress = self.progress_every
+        wall0 = time.monotonic()
+        while True:
+            monitor.pump(0.02)
+            now = monitor.now()
+            for tr in monitor.new_transitions:
+                say(f"t = {tr.utime * 1e-6:6.2f} s  {STATE_NAMES.get(tr.from_state, tr.from_state)} -> "
+                    f"{STATE_NAMES.get(tr.to_state, tr.to_state)} ({tr.reason})")
+            monitor.new_transitions.clear()
+            status = monitor.status
+            estimate_ok = (status is not None and status.mocap_age < p.mocap_timeout and status.state != 4)
+            while (pending and now is not None and now >= pending[0].at
+                   and (estimate_ok or not _needs_estimate(pending[0]))):
+                task = pending.pop(0)
+                monitor.publish("SOFTARM_TASK", task.message)
+                if task.label:
+                    say(f"t = {now:6.2f} s  task {task.label}")
+            if now is not None and now >= next_progress and self.progress_every > 0:
+                say(f"t = {now:6.2f} s  ({time.monotonic() - wall0:.1f} s wall)")
+                next_progress += self.progress_every
+            if not plant.running():
+                break
+            for child in (controller, logger):
+                if not child.running():
+                    raise failed("stopped during the run", child)
+            if time.monotonic() > deadline:
+                raise HarnessError(f"{scenario.name}/{run.name}: wall timeout: {scenario.wall_timeout:g} s "
+                                   f"passed at sim time {now} s of {scenario.duration:g} s "
+                                   f"(scenario key wall_timeout)")
+        rc = plant.returncode()
+        if rc != 0:
+            raise failed("the plant failed", plant)
+        wall = time.monotonic() - wall0
+        sim_end = monitor.now() or 0.0
+        if pending:
+            raise HarnessError(f"{scenario.name}/{run.name}: {len(pending)} task(s) never sent (the first: "
+                               f"{pending[0].key} at {pending[0].at:g} s): the controller reported no fresh "
+                               f"estimate (last status: {_status_line(monitor.status)})")
+        # The logger records asynchronously: let it write the last messages.
+        _wait_settled(log_path, 0.15, 3.0)
+        rc_controller = sup.stop("softarm-controller")
+        _wait_settled(log_path, 0.1, 2.0)
+        sup.stop("lcm-logger")
+        if rc_controller != 0:
+            raise HarnessError(f"{scenario.name}/{run.name}: softarm-controller exited with {rc_controller} "
+                               f"on SIGTERM:\n{controller.stderr_tail(12)}")
+        say(f"done: {scenario.duration:g} s simulated in {wall:.1f} s wall")
+        return scenario.duration if scenario.clock == "sim" else sim_end
+
+
+def _plant_log(log_path: Path) -> Path:
+    """The plant's own log beside the bus log (softarm.logs.plant_log_beside finds it)."""
+    return log_path.with_name(log_path.name[:-len(".lcmlog")] + ".plant.lcmlog")
+
+
+def _memory_dir() -> Optional[str]:
+    """/dev/shm when it is a writable tmpfs, else the default temporary directory."""
+    shm = Path("/dev/shm")
+    return str(shm) if shm.is_dir() and os.access(shm, os.W_OK) else None
+
+
+def _receive_buffer_limit() -> int:
+    try:
+        return int(Path("/proc/sys/net/core/rmem_max").read_text())
+    except (OSError, ValueError):
+        return 2 ** 21
+
+
+def _with_receive_buffer(url: str) -> str:
+    size = max(_receive_buffer_limit(), 2 ** 20)
+    return f"{url}{'&' if '?' in url else '?'}recv_buf_size={size}"
+
+
+def _needs_estimate(task) -> bool:
+    """Tasks that start a control mode wait for a fresh estimate (before the first
+    mocap frame the controller would fault at once); IDLE and RESET_FAULT do not."""
+    from softarm.task_command_t import task_command_t as T
+
+    return task.message.mode not in (T.MODE_IDLE, T.MODE_RESET_FAULT)
+
+
+def _status_line(status) -> str:
+    if status is None:
+        return "none received"
+    return (f"state {STATE_NAMES.get(status.state, status.state)}, mocap age {status.mocap_age:.3g} s, "
+            f"fault {status.fault_reason!r}")
+
+
+def _wait_settled(path: Path, quiet: float, limit: float) -> None:
+    """Until `path` has not grown for `quiet` seconds (at most `limit`)."""
+    end = time.monotonic() + limit
+    size, since = -1, time.monotonic()
+    while time.monotonic() < end:
+        now_size = path.stat().st_size if path.exists() else 0
+        if now_size != size:
+            size, since = now_size, time.monotonic()
+        elif time.monotonic() - since >= quiet:
+            return
+        time.sleep(0.02)
+
+
+def run_scenario(scenario: Union[Scenario, str, Path], out_root: Union[str, Path, None] = None,
+                 **options) -> ScenarioResult:
+    """Harness(out_root, **options).run(scenario)."""
+    return Harness(out_root, **options).run(scenario)

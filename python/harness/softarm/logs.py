@@ -1,0 +1,190 @@
+"""Reading a run's .lcmlog (lcm-logger's file) into arrays.
+
+The events are read with the PyPI lcm runtime's EventLog and decoded with the
+generated softarm types. Times are the messages' own utimes (simulated time
+in sim clock mode) in seconds. Channel names are the default prefix's.
+"""
+
+from __future__ import annotations
+
+import os
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Any, Dict, List, Optional, Tuple
+
+import numpy as np
+
+__all__ = ["RunLog", "Transition", "plant_log_beside", "read_log", "STATE_NAMES", "TASK_MODE_NAMES"]
+
+STATE_NAMES = {0: "IDLE", 1: "APPROACHING", 2: "EXPLORING", 3: "ARRIVED", 4: "FAULT", 5: "TRACKING",
+               6: "HOLDING", 7: "PRESSURE"}
+TASK_MODE_NAMES = {0: "IDLE", 1: "CURVATURE", 2: "IMPEDANCE", 3: "HOLD", 4: "PRESSURE", 5: "RESET_FAULT"}
+VALVE_MODE_NAMES = {0: "IDLE", 1: "CONTROL", 2: "PRESSURE", 3: "HOLD", 4: "VENT"}
+
+
+@dataclass(frozen=True)
+class Transition:
+    time: float  # [s]
+    from_state: str
+    to_state: str
+    reason: str
+
+    def as_dict(self) -> Dict[str, Any]:
+        return {"time": self.time, "from": self.from_state, "to": self.to_state, "reason": self.reason}
+
+
+@dataclass
+class RunLog:
+    path: str
+    n: int
+    counts: Dict[str, int]
+    # SOFTARM_STATUS (the daemon, at its status rate)
+    status_time: np.ndarray
+    state: np.ndarray          # int, controller_status_t.STATE_*
+    task_mode: np.ndarray
+    q: np.ndarray              # (K, n) estimate
+    q_ref: np.ndarray
+    tau: np.ndarray
+    tau_filtered: np.ndarray
+    integral_q: np.ndarray
+    x: np.ndarray              # (K, 2) estimate
+    x_d: np.ndarray
+    n_par: np.ndarray
+    status_in_contact: np.ndarray
+    fault_reasons: List[str]
+    transitions: List[Transition]
+    last_counters: Dict[str, int]
+    # SOFTARM_PLANT_STATE (ground truth, one per plant period)
+    truth_time: np.ndarray
+    truth_seq: np.ndarray
+    truth_q: np.ndarray
+    truth_dq: np.ndarray
+    tip: np.ndarray            # (T, 3)
+    contact_force: np.ndarray  # (T, 2)
+    in_contact: np.ndarray     # (T,) bool
+    penetration: np.ndarray
+    chamber_pressures: np.ndarray  # (T, 2n) actual
+    # SOFTARM_VALVE_CMD (one per tick; the plant also logs the ones it applied)
+    valve_time: np.ndarray
+    valve_seq: np.ndarray
+    valve_mode: np.ndarray
+    valve_pressures: np.ndarray
+    # SOFTARM_TASK: what the operator (harness) sent, with the log's receive time [s since start]
+    tasks: List[Tuple[float, Any]] = field(default_factory=list)
+    missing_plant_states: int = 0  # gaps of the bus log (lcm-logger's)
+    plant_log: Optional[str] = None  # where the truth and the applied commands came from
+
+    def state_name(self, k: int) -> str:
+        return STATE_NAMES.get(int(self.state[k]), str(self.state[k]))
+
+    def transition_times(self, to_state: str, from_state: Optional[str] = None,
+                         after: float = -np.inf) -> List[float]:
+        return [t.time for t in self.transitions
+                if t.to_state == to_state and (from_state is None or t.from_state == from_state)
+                and t.time >= after]
+
+
+def plant_log_beside(path: "os.PathLike[str] | str") -> Optional[str]:
+    """The plant's own record of a harness run (<stem>.plant.lcmlog beside the bus log)."""
+    p = os.fspath(path)
+    if p.endswith(".plant.lcmlog"):
+        return None
+    candidate = p[:-len(".lcmlog")] + ".plant.lcmlog" if p.endswith(".lcmlog") else p + ".plant"
+    return candidate if os.path.isfile(candidate) else None
+
+
+def read_log(path: "os.PathLike[str] | str", plant_log: "os.PathLike[str] | str | None" = ...) -> RunLog:
+    """A run's log. The bus log (lcm-logger's) gives the daemon's status and the
+    tasks; the plant's own log, when there (default: found beside), gives the
+    ground truth and the valve commands applied — written by the plant as it
+    runs, it misses nothing, where the logger may drop a burst under load.
+    missing_plant_states counts what the bus log lacks."""
+    import lcm
+
+    from softarm.controller_status_t import controller_status_t
+    from softarm.plant_state_t import plant_state_t
+    from softarm.task_command_t import task_command_t
+    from softarm.valve_command_t import valve_command_t
+
+    path = os.fspath(path)
+    if plant_log is ...:
+        plant_log = plant_log_beside(path)
+    counts: Counter = Counter()
+    statuses, states, valves, tasks = [], [], [], []
+    first_timestamp = None
+    for event in lcm.EventLog(path, "r"):
+        channel = event.channel
+        counts[channel] += 1
+        if first_timestamp is None:
+            first_timestamp = event.timestamp
+        if channel == "SOFTARM_STATUS":
+            statuses.append(controller_status_t.decode(event.data))
+        elif channel == "SOFTARM_PLANT_STATE":
+            states.append(plant_state_t.decode(event.data))
+        elif channel == "SOFTARM_VALVE_CMD":
+            valves.append(valve_command_t.decode(event.data))
+        elif channel == "SOFTARM_TASK":
+            tasks.append(((event.timestamp - first_timestamp) * 1e-6, task_command_t.decode(event.data)))
+    bus_seqs = {s.seq for s in states}
+    bus_missing = (max(bus_seqs) - min(bus_seqs) + 1 - len(bus_seqs)) if bus_seqs else 0
+    if plant_log is not None:
+        states, valves = [], []
+        for event in lcm.EventLog(os.fspath(plant_log), "r"):
+            if event.channel == "SOFTARM_PLANT_STATE":
+                states.append(plant_state_t.decode(event.data))
+            elif event.channel == "SOFTARM_VALVE_CMD":
+                valves.append(valve_command_t.decode(event.data))
+    if not states:
+        raise ValueError(f"{path}: no SOFTARM_PLANT_STATE in the log (was the plant running?)")
+    n = states[0].num_segments
+
+    # Ground truth: a plant state per period, once (the logger hears each once;
+    # sort by seq in case the file interleaves).
+    by_seq = {}
+    for s in states:
+        by_seq.setdefault(s.seq, s)
+    truth = [by_seq[k] for k in sorted(by_seq)]
+    seqs = np.array([s.seq for s in truth], dtype=np.int64)
+    missing = int(seqs[-1] - seqs[0] + 1 - len(seqs))
+    if plant_log is not None:
+        missing = int(bus_missing)  # the truth is complete; report the bus log's gaps
+
+    # Valve commands: the daemon's, one per seq (the plant re-logs the applied ones).
+    cmd_by_seq = {}
+    for v in valves:
+        cmd_by_seq.setdefault(v.seq, v)
+    cmds = [cmd_by_seq[k] for k in sorted(cmd_by_seq)]
+
+    transitions: Dict[Tuple[int, int, int, str], Transition] = {}
+    for st in statuses:
+        for tr in st.transitions:
+            key = (tr.utime, tr.from_state, tr.to_state, tr.reason)
+            if key not in transitions:
+                transitions[key] = Transition(tr.utime * 1e-6, STATE_NAMES.get(tr.from_state, str(tr.from_state)),
+                                              STATE_NAMES.get(tr.to_state, str(tr.to_state)), tr.reason)
+    ordered = sorted(transitions.values(), key=lambda t: t.time)
+    last_counters = dict(zip(statuses[-1].counter_names, statuses[-1].counter_values)) if statuses else {}
+
+    def arr(items, attr, width=None, dtype=float):
+        if not items:
+            return np.zeros((0,) if width is None else (0, width), dtype=dtype)
+        return np.array([getattr(m, attr) for m in items], dtype=dtype)
+
+    return RunLog(
+        path=path, n=n, counts=dict(counts),
+        status_time=arr(statuses, "utime") * 1e-6,
+        state=arr(statuses, "state", dtype=int),
+        task_mode=arr(statuses, "task_mode", dtype=int),
+        q=arr(statuses, "q", n), q_ref=arr(statuses, "q_ref", n), tau=arr(statuses, "tau", n),
+        tau_filtered=arr(statuses, "tau_filtered", n), integral_q=arr(statuses, "integral_q", n),
+        x=arr(statuses, "x", 2), x_d=arr(statuses, "x_d", 2), n_par=arr(statuses, "n_par", 2),
+        status_in_contact=arr(statuses, "in_contact", dtype=bool),
+        fault_reasons=sorted({s.fault_reason for s in statuses if s.fault_reason}),
+        transitions=ordered, last_counters=last_counters,
+        truth_time=arr(truth, "utime") * 1e-6, truth_seq=seqs,
+        truth_q=arr(truth, "q", n), truth_dq=arr(truth, "dq", n), tip=arr(truth, "tip", 3),
+        contact_force=arr(truth, "contact_force", 2), in_contact=arr(truth, "in_contact", dtype=bool),
+        penetration=arr(truth, "penetration"), chamber_pressures=arr(truth, "pressures", 2 * n),
+        valve_time=arr(cmds, "utime") * 1e-6, valve_seq=arr(cmds, "seq", dtype=np.int64),
+        valve_mode=arr(cmds, "mode", dtype=int), valve_pressures=arr(cmds, "pressures", 2 * n),
+        tasks=tasks, missing_plant_states=missing, plant_log=os.fspath(plant_log) if plant_log else None)
