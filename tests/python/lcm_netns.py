@@ -30,11 +30,8 @@ ends; ``Processes.stderr(name)`` is included in assertion messages.
 
 from __future__ import annotations
 
-import ctypes
-import errno
 import os
 import select
-import shutil
 import signal
 import subprocess
 import time
@@ -43,93 +40,13 @@ from typing import Callable, Dict, List, Optional, Sequence
 
 import pytest
 
-LCM_URL = "udpm://239.255.76.67:7667?ttl=0"
-MULTICAST_ROUTE = "224.0.0.0/4"
+# A 4 MiB receive buffer (the host's rmem_max): on a loaded machine the default
+# ~200 KiB overflows and a listener silently drops datagrams.
+LCM_URL = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
 REPO_ROOT = Path(__file__).resolve().parents[2]
 
-_CLONE_NEWNET = 0x40000000
-_CLONE_NEWUSER = 0x10000000
-_libc = ctypes.CDLL(None, use_errno=True)
-_user_namespace_entered = False
-
-
-class NetnsUnavailable(RuntimeError):
-    """A private network namespace cannot be created here (the reason is the message)."""
-
-
-def _unshare(flags: int) -> int:
-    """0 on success, else the errno."""
-    if _libc.unshare(ctypes.c_int(flags)) == 0:
-        return 0
-    return ctypes.get_errno()
-
-
-def _setns(fd: int) -> int:
-    if _libc.setns(ctypes.c_int(fd), ctypes.c_int(_CLONE_NEWNET)) == 0:
-        return 0
-    return ctypes.get_errno()
-
-
-def _enter_user_namespace() -> None:
-    """Become root of a new user namespace (once per process), mapping our ids."""
-    global _user_namespace_entered
-    uid, gid = os.getuid(), os.getgid()
-    err = _unshare(_CLONE_NEWUSER)
-    if err:
-        raise NetnsUnavailable(f"unshare(CLONE_NEWUSER) failed: {os.strerror(err)} "
-                               "(unprivileged user namespaces disabled?)")
-    Path("/proc/self/setgroups").write_text("deny")
-    Path("/proc/self/uid_map").write_text(f"0 {uid} 1")
-    Path("/proc/self/gid_map").write_text(f"0 {gid} 1")
-    _user_namespace_entered = True
-
-
-def _ip(*args: str) -> None:
-    ip = shutil.which("ip") or next((p for p in ("/usr/sbin/ip", "/sbin/ip") if os.path.exists(p)), None)
-    if ip is None:
-        raise NetnsUnavailable("the `ip` command (iproute2) is not installed")
-    done = subprocess.run([ip, *args], capture_output=True, text=True)
-    if done.returncode != 0:
-        raise NetnsUnavailable(f"`ip {' '.join(args)}` failed: {done.stderr.strip()}")
-
-
-def enter_private_netns() -> Optional[int]:
-    """Moves the calling thread into a fresh network namespace set up for LCM.
-
-    Returns a file descriptor of the previous namespace (for leave_netns), or
-    None when the thread cannot go back (it entered through a user namespace).
-    Raises NetnsUnavailable with the reason when no namespace can be made.
-    """
-    previous = os.open("/proc/self/ns/net", os.O_RDONLY | os.O_CLOEXEC)
-    err = _unshare(_CLONE_NEWNET)
-    if err in (errno.EPERM, errno.EACCES) and not _user_namespace_entered:
-        try:
-            _enter_user_namespace()
-        except (NetnsUnavailable, OSError) as e:
-            os.close(previous)
-            raise NetnsUnavailable(f"unshare(CLONE_NEWNET) not permitted and {e}") from None
-        err = _unshare(_CLONE_NEWNET)
-    if err:
-        os.close(previous)
-        raise NetnsUnavailable(f"unshare(CLONE_NEWNET) failed: {os.strerror(err)}")
-    if _user_namespace_entered:
-        # The old namespace belongs to a user namespace we have no rights in.
-        os.close(previous)
-        previous = None
-    _ip("link", "set", "lo", "up")
-    _ip("route", "add", MULTICAST_ROUTE, "dev", "lo")
-    return previous
-
-
-def leave_netns(previous: Optional[int]) -> None:
-    if previous is None:
-        return
-    try:
-        err = _setns(previous)
-        if err:
-            raise OSError(err, f"setns back to the original network namespace: {os.strerror(err)}")
-    finally:
-        os.close(previous)
+# The namespace mechanics are the package's (the harness uses the same).
+from softarm.netns import NetnsUnavailable, enter_private_netns, leave_netns  # noqa: E402
 
 
 @pytest.fixture

@@ -34,7 +34,12 @@ def main(argv: list[str] | None = None) -> int:
             from softarm.bench import daemon as bench_daemon
 
             return bench_daemon.run_from_args(args)
-        return bench_report.run_from_args(args)
+        status = bench_report.run_from_args(args)
+        if status == 0 and args.filter is None:
+            from softarm.bench import core_sections
+
+            status = core_sections.run_from_args(args)  # control tick and plant sections
+        return status
     return 2
 
 
