@@ -12,6 +12,7 @@
 
 #include <string>
 
+#include "model_args.hpp"
 #include "numpy_args.hpp"
 #include "softarm/curvature_controller.hpp"
 #include "softarm/curvature_reference.hpp"
@@ -50,35 +51,6 @@ Eigen::VectorXd perSegmentLimit(const py::object& obj, Eigen::Index n, const cha
   return Eigen::Map<const Eigen::VectorXd>(a.data(), n);
 }
 
-// The diagonal of an (n, n) array. Read through numpy_args rather than
-// pybind11's Eigen caster, whose Python → Eigen load does not work with the
-// installed numpy 2 (pybind11 2.10).
-Eigen::VectorXd diagonalOf(const py::object& obj, Eigen::Index n, const char* name) {
-  auto a = py_args::asArray(obj, name);
-  if (a.ndim() != 2 || a.shape(0) != n || a.shape(1) != n) {
-    throw py::value_error(std::string(name) + ": must have shape (n, n)");
-  }
-  Eigen::VectorXd d(n);
-  for (Eigen::Index i = 0; i < n; ++i) d[i] = a.at(i, i);
-  return d;
-}
-
-// The parameters of a softarm.Model, read through its Python interface
-// (model_bindings.cpp keeps its wrapper type private to that file).
-ModelParameters parametersOf(const py::object& model) {
-  const py::object model_type = py::module_::import("softarm._core").attr("Model");
-  if (!py::isinstance(model, model_type)) throw py::type_error("model: must be a softarm.Model");
-  ModelParameters p;
-  p.lengths = vector(model.attr("lengths"), -1, "model.lengths");
-  const Eigen::Index n = p.lengths.size();
-  p.masses = vector(model.attr("masses"), n, "model.masses");
-  p.inertias = vector(model.attr("inertias"), n, "model.inertias");
-  p.gravity = vector(model.attr("gravity_vector"), 2, "model.gravity_vector");
-  p.base = vector(model.attr("base"), 3, "model.base");
-  p.stiffness = diagonalOf(model.attr("stiffness")(), n, "model.stiffness()");
-  p.damping = diagonalOf(model.attr("damping")(), n, "model.damping()");
-  return p;
-}
 
 struct PyCurvatureController {
   PyCurvatureController(const ModelParameters& p, const CurvatureGains& g)
@@ -175,7 +147,7 @@ integral_gain (I_q, N·m/(rad·s)) and integral_limit (clamp of the integral
 state, rad·s) are one number or one per segment.)doc")
       .def(py::init([](const py::object& model, const py::object& integral_gain,
                        const py::object& integral_limit) {
-             const ModelParameters p = parametersOf(model);
+             const ModelParameters p = py_args::modelParametersOf(model);
              const Eigen::Index n = p.lengths.size();
              CurvatureGains g{perSegment(integral_gain, n, "integral_gain"),
                               perSegmentLimit(integral_limit, n, "integral_limit")};

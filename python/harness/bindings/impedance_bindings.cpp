@@ -8,6 +8,7 @@
 #include <unordered_set>
 #include <vector>
 
+#include "model_args.hpp"
 #include "numpy_args.hpp"
 #include "softarm/contact_state_machine.hpp"
 #include "softarm/impedance_controller.hpp"
@@ -64,32 +65,6 @@ struct PyImpedance {
   ImpedanceController controller;
 };
 
-// The diagonal of an (n, n) array (K, D of the model). Everything is read
-// through numpy_args: pybind11 2.10's Eigen caster cannot load from numpy 2.
-Eigen::VectorXd diagonalOf(const py::object& obj, Eigen::Index n, const char* name) {
-  auto a = py_args::asArray(obj, name);
-  if (a.ndim() != 2 || a.shape(0) != n || a.shape(1) != n) {
-    throw py::value_error(std::string(name) + ": must have shape (n, n)");
-  }
-  Eigen::VectorXd d(n);
-  for (Eigen::Index i = 0; i < n; ++i) d[i] = a.at(i, i);
-  return d;
-}
-
-ModelParameters parametersOf(const py::object& m) {
-  const py::object model_type = py::module_::import("softarm._core").attr("Model");
-  if (!py::isinstance(m, model_type)) throw py::type_error("model: must be a softarm.Model");
-  ModelParameters p;
-  p.lengths = vector(m.attr("lengths"), -1, "model.lengths");
-  const Eigen::Index n = p.lengths.size();
-  p.masses = vector(m.attr("masses"), n, "model.masses");
-  p.inertias = vector(m.attr("inertias"), n, "model.inertias");
-  p.gravity = vector(m.attr("gravity_vector"), 2, "model.gravity_vector");
-  p.base = vector(m.attr("base"), 3, "model.base");
-  p.stiffness = diagonalOf(m.attr("stiffness")(), n, "model.stiffness()");
-  p.damping = diagonalOf(m.attr("damping")(), n, "model.damping()");
-  return p;
-}
 
 ImpedanceGains makeGains(const py::object& stiffness, const py::object& damping,
                          double integral_gain, double integral_limit, bool null_space,
@@ -326,7 +301,7 @@ Cartesian impedance law (notes Eq. 1) on a copy of the given softarm.Model:
 tau = J^T (K_c (x_d - x) - D_c J dq) + C dq + G + K q + I_c J^T n_par s
 [+ null-space posture term].)doc")
       .def(py::init([](const py::object& model, const ImpedanceGains& gains) {
-             return new PyImpedance(parametersOf(model), gains);
+             return new PyImpedance(py_args::modelParametersOf(model), gains);
            }),
            py::arg("model"), py::arg("gains"))
       .def(

@@ -3,6 +3,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include "model_args.hpp"
 #include "numpy_args.hpp"
 #include "softarm/dynamics.hpp"
 #include "softarm/kinematics.hpp"
@@ -31,6 +32,11 @@ Eigen::Vector2d force2(const py::object& o, const char* name) {
 }
 
 }  // namespace
+
+ModelParameters py_args::modelParametersOf(const py::object& model) {
+  if (!py::isinstance<PyModel>(model)) throw py::type_error("model: must be a softarm.Model");
+  return model.cast<const PyModel&>().model.parameters();
+}
 
 void bindModel(py::module_& m) {
   py::register_exception_translator([](std::exception_ptr p) {
