@@ -19,6 +19,7 @@ from typing import Dict, List, Optional, Sequence
 import numpy as np
 
 import softarm
+from softarm.runconfig import blank_task
 from softarm.contact_sensor_t import contact_sensor_t
 from softarm.controller_status_t import controller_status_t
 from softarm.mocap_body_t import mocap_body_t
@@ -82,23 +83,8 @@ WALL_PLANT_PRIORITY = 10
 # ---- messages -------------------------------------------------------------------------
 def task(mode: int, utime: int = 0, **fields) -> task_command_t:
     """A task_command_t with every field set (empty arrays, zeros) and `fields` applied."""
-    t = task_command_t()
+    t = blank_task(mode)
     t.utime = utime
-    t.mode = mode
-    t.reference = T.REFERENCE_CONSTANT
-    t.num_segments = 0
-    t.q_constant = []
-    t.cosine_offset = t.cosine_amplitude = 0.0
-    t.cosine_period = 1.0
-    t.num_samples = 0
-    t.sample_times = []
-    t.sample_values = []
-    t.use_integral = True
-    t.surface = ""
-    t.x_approach = [0.0, 0.0]
-    t.x_target = [0.0, 0.0]
-    t.num_chambers = 0
-    t.pressures = []
     for k, v in fields.items():
         setattr(t, k, v)
     if "q_constant" in fields and "num_segments" not in fields:

@@ -6,7 +6,7 @@ list(REMOVE_ITEM SOFTARM_CONTROLLER_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/alloc_co
 add_executable(softarm-controller ${SOFTARM_CONTROLLER_SOURCES})
 # cpp/src for yaml_reader.hpp: the `lcm` section is read with the core's strict reader.
 target_include_directories(softarm-controller PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
-  ${PROJECT_SOURCE_DIR}/cpp/src)
+  ${PROJECT_SOURCE_DIR}/cpp/src ${PROJECT_SOURCE_DIR}/cpp/apps)
 target_link_libraries(softarm-controller PRIVATE softarm_core softarm_lcmtypes CLI11::CLI11
   yaml-cpp ${CMAKE_DL_LIBS})
 add_dependencies(softarm-controller softarm_lcmtypes_gen)

@@ -1,5 +1,7 @@
 #include "control_loop.hpp"
 
+#include "common/clock.hpp"
+
 #include <poll.h>
 #include <time.h>
 
@@ -9,17 +11,8 @@
 namespace softarm::daemon {
 namespace {
 
-int64_t monotonicNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
-}
-
-int64_t realtimeUs() {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000 + ts.tv_nsec / 1000;
-}
+using apps::monotonicNs;
+using apps::realtimeUs;
 
 timespec toTimespec(int64_t ns) {
   return timespec{static_cast<time_t>(ns / 1000000000), static_cast<long>(ns % 1000000000)};

@@ -1,5 +1,7 @@
 #include "plant_clock_modes.hpp"
 
+#include "common/clock.hpp"
+
 #include <poll.h>
 #include <time.h>
 
@@ -17,17 +19,8 @@ volatile std::sig_atomic_t g_stop = 0;
 
 namespace {
 
-int64_t monotonicNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
-}
-
-int64_t realtimeUs() {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000 + ts.tv_nsec / 1000;
-}
+using apps::monotonicNs;
+using apps::realtimeUs;
 
 enum class Wait { kHandled, kIdle, kFailed };
 

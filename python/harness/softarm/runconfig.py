@@ -166,7 +166,8 @@ def prepare_run(scenario: Scenario, run: Run, directory: Path) -> PreparedRun:
     return prepared
 
 
-def _blank_task(mode: int):
+def blank_task(mode: int):
+    """A task_command_t of `mode` with every field set (empty arrays, zeros)."""
     from softarm.task_command_t import task_command_t
 
     t = task_command_t()
@@ -195,7 +196,7 @@ def task_message(spec: TaskSpec, prepared: PreparedRun, source: str):
 
     n, f = prepared.n, spec.fields
     if spec.mode == "curvature":
-        t = _blank_task(T.MODE_CURVATURE)
+        t = blank_task(T.MODE_CURVATURE)
         t.use_integral = f["use_integral"]
         if f["reference"] == "constant":
             q = f["q"]
@@ -217,7 +218,7 @@ def task_message(spec: TaskSpec, prepared: PreparedRun, source: str):
             t.num_samples, t.sample_times, t.sample_values = len(f["times"]), list(f["times"]), f["values"]
         return t
     if spec.mode == "impedance":
-        t = _blank_task(T.MODE_IMPEDANCE)
+        t = blank_task(T.MODE_IMPEDANCE)
         t.use_integral = f["use_integral"]
         if f["surface"] and f["surface"] not in prepared.surfaces:
             raise ScenarioError(f"{source}: {spec.key}.surface: {f['surface']!r} is not a surface of the "
@@ -230,11 +231,11 @@ def task_message(spec: TaskSpec, prepared: PreparedRun, source: str):
         if len(f["pressures"]) != 2 * n:
             raise ScenarioError(f"{source}: {spec.key}.pressures: has {len(f['pressures'])} entries, "
                                 f"the arm has {2 * n} chambers")
-        t = _blank_task(T.MODE_PRESSURE)
+        t = blank_task(T.MODE_PRESSURE)
         t.num_chambers, t.pressures = 2 * n, list(f["pressures"])
         return t
     modes = {"hold": T.MODE_HOLD, "idle": T.MODE_IDLE, "reset_fault": T.MODE_RESET_FAULT}
-    return _blank_task(modes[spec.mode])
+    return blank_task(modes[spec.mode])
 
 
 def describe(m) -> str:
@@ -283,7 +284,7 @@ def task_messages(spec: TaskSpec, prepared: PreparedRun, source: str) -> List[Tu
             label = (f"PRESSURE pulse {k + 1}/{f['count']} on segment {s}: Δp = "
                      f"{sign * f['amplitude']:+g} kPa for {f['width']:g} s")
             for at, pressures, text in ((t, p, label), (t + f["width"], [bias] * (2 * n), "")):
-                m = _blank_task(T.MODE_PRESSURE)
+                m = blank_task(T.MODE_PRESSURE)
                 m.num_chambers, m.pressures = 2 * n, pressures
                 out.append((at, m, text))
             t += f["width"] + f["gap"]
