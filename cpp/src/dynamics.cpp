@@ -200,6 +200,14 @@ const Eigen::VectorXd& forwardDynamics(const Model& model, Data& data,
                                        const Eigen::Ref<const Eigen::VectorXd>& tau,
                                        const Eigen::Vector2d& f_ext) {
   computeSegmentGeometry(model, data, q);
+  return forwardDynamicsAtGeometry(model, data, q, dq, tau, f_ext);
+}
+
+const Eigen::VectorXd& forwardDynamicsAtGeometry(const Model& model, Data& data,
+                                                 const Eigen::Ref<const Eigen::VectorXd>& q,
+                                                 const Eigen::Ref<const Eigen::VectorXd>& dq,
+                                                 const Eigen::Ref<const Eigen::VectorXd>& tau,
+                                                 const Eigen::Vector2d& f_ext) {
   jacobianTransposeKernel(model, data, f_ext);
   data.rhs = tau + data.tau;
   bilinearKernel(model, data, dq, dq, data.zeros, true);  // C dq + G

@@ -29,9 +29,12 @@ void computeSegmentGeometry(const Model& model, Data& data,
   const Eigen::Vector3d& base = model.base();
   data.theta[0] = base[2];
   data.p.col(0) = base.head<2>();
+  // (c, s) = (cos, sin) of theta_i, carried from frame to frame by the segment's
+  // own rotation: sin q = q sinc(q), cos q = 1 - q versc(q) come with the series
+  // for free, so only the base needs a sincos (an error of a few ulp per
+  // segment, like the sum that forms theta itself).
+  double c = std::cos(base[2]), s = std::sin(base[2]);
   for (int i = 0; i < n; ++i) {
-    const double th = data.theta[i];
-    const double c = std::cos(th), s = std::sin(th);
     const double L = model.lengths()[i];
     const Derivatives3 a = sincDerivatives(q[i]);
     const Derivatives3 b = verscDerivatives(q[i]);
@@ -40,7 +43,11 @@ void computeSegmentGeometry(const Model& model, Data& data,
     data.t.col(i) = rotate(c, s, L * a.d1, L * b.d1);
     data.u.col(i) = rotate(c, s, L * a.d2, L * b.d2);
     data.p.col(i + 1) = data.p.col(i) + data.w.col(i);
-    data.theta[i + 1] = th + q[i];
+    data.theta[i + 1] = data.theta[i] + q[i];
+    const double sin_q = q[i] * a.f, cos_q = 1.0 - q[i] * b.f;
+    const double c_next = c * cos_q - s * sin_q;
+    s = s * cos_q + c * sin_q;
+    c = c_next;
   }
 }
 

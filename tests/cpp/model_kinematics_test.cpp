@@ -48,6 +48,35 @@ TEST(Kinematics, FramesEqualProductOfNotesTMatrices) {
   }
 }
 
+// The frame orientation is carried from segment to segment by each segment's
+// rotation (not recomputed from theta_i); over a long, strongly bent arm it
+// must stay what cos/sin of the summed angle give, evaluated in long double.
+TEST(Kinematics, OrientationCarriedAlongLongArmsStaysExact) {
+  std::mt19937 rng(29);
+  const int n = 128;
+  softarm::Model model(randomParameters(n, rng));
+  softarm::Data data(model);
+  for (double scale : {0.2, 2.5}) {  // series branch, and mostly closed forms
+    const Eigen::VectorXd q = randomVector(n, rng, scale);
+    softarm::computeSegmentGeometry(model, data, q);
+    long double theta = model.base()[2];
+    long double x = model.base()[0], y = model.base()[1];
+    for (int i = 0; i < n; ++i) {
+      const long double qi = q[i], L = model.lengths()[i];
+      const long double c = std::cos(theta), s = std::sin(theta);
+      const long double a = std::sin(qi) / qi, b = (1 - std::cos(qi)) / qi;
+      x += L * (c * a - s * b);
+      y += L * (s * a + c * b);
+      theta += qi;
+      EXPECT_NEAR(data.p(0, i + 1), static_cast<double>(x), 1e-13) << "frame " << i + 1;
+      EXPECT_NEAR(data.p(1, i + 1), static_cast<double>(y), 1e-13) << "frame " << i + 1;
+      // The chord's direction of segment i is theta_i + q_i / 2.
+      const double chord = std::atan2(data.w(1, i), data.w(0, i));
+      EXPECT_NEAR(std::remainder(chord - static_cast<double>(theta - qi / 2), 2 * M_PI), 0.0, 1e-13);
+    }
+  }
+}
+
 TEST(Kinematics, StraightArmLiesAlongBaseX) {
   std::mt19937 rng(3);
   softarm::ModelParameters p = randomParameters(4, rng);

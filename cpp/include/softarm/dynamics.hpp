@@ -51,6 +51,14 @@ const Eigen::VectorXd& forwardDynamics(const Model& model, Data& data,
                                        const Eigen::Ref<const Eigen::VectorXd>& dq,
                                        const Eigen::Ref<const Eigen::VectorXd>& tau,
                                        const Eigen::Vector2d& f_ext = Eigen::Vector2d::Zero());
+// The same at the geometry already in `data` (computeSegmentGeometry at q was
+// called last): the plant's right-hand side forms its external forces on that
+// geometry first and must not pay for it twice.
+const Eigen::VectorXd& forwardDynamicsAtGeometry(const Model& model, Data& data,
+                                                 const Eigen::Ref<const Eigen::VectorXd>& q,
+                                                 const Eigen::Ref<const Eigen::VectorXd>& dq,
+                                                 const Eigen::Ref<const Eigen::VectorXd>& tau,
+                                                 const Eigen::Vector2d& f_ext = Eigen::Vector2d::Zero());
 
 // tau that produces ddq, in O(n), into data.tau.
 const Eigen::VectorXd& inverseDynamics(const Model& model, Data& data,

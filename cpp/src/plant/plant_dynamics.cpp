@@ -119,8 +119,8 @@ void PlantDynamics::derivatives(double t, const double* y, double* ydot) {
   valves_.pressuresAt(t, pressures_);
   mapping_.torqueFromPressures(pressures_, tau_);
   bool external = false;
+  computeSegmentGeometry(model_, data_, q);
   if (friction_.enabled() || !pairs_.empty()) {
-    computeSegmentGeometry(model_, data_, q);
     evaluateAtGeometry(dq, true, true);
     forces_.setZero();
     if (friction_.enabled()) {
@@ -134,7 +134,7 @@ void PlantDynamics::derivatives(double t, const double* y, double* ydot) {
     }
   }
   if (external) tau_ += frameForcesTransposeTimesAtGeometry(model_, data_, forces_);
-  const Eigen::VectorXd& ddq = forwardDynamics(model_, data_, q, dq, tau_);
+  const Eigen::VectorXd& ddq = forwardDynamicsAtGeometry(model_, data_, q, dq, tau_);
   for (int i = 0; i < n_; ++i) {
     ydot[i] = dq[i];
     ydot[n_ + i] = ddq[i];
