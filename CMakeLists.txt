@@ -111,8 +111,12 @@ if(SOFTARM_BUILD_TESTS)
   include(GoogleTest)
   file(GLOB SOFTARM_CPP_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/*_test.cpp)
   add_executable(softarm_tests ${SOFTARM_CPP_TESTS} ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/alloc_counter.cpp)
-  target_include_directories(softarm_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp)
-  target_link_libraries(softarm_tests PRIVATE softarm_plant softarm_core GTest::gtest_main)
+  # cpp/src too: the plant's private units (e.g. its CVODE linear solver) have
+  # tests of their own, against SUNDIALS' dense solver as the reference.
+  target_include_directories(softarm_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/cpp/src)
+  target_link_libraries(softarm_tests PRIVATE softarm_plant softarm_core GTest::gtest_main
+    SUNDIALS::sunlinsoldense_shared SUNDIALS::sunmatrixdense_shared SUNDIALS::nvecserial_shared)
   target_compile_definitions(softarm_tests PRIVATE
     SOFTARM_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
   gtest_discover_tests(softarm_tests DISCOVERY_TIMEOUT 60)

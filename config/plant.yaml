@@ -31,11 +31,12 @@ plant:
     q: 0.0                 # [rad]
     dq: 0.0                # [rad/s]
     pressures: 50.0        # p_bias on every chamber [kPa]
-  integrator:              # CVODE BDF, dense direct solver, on [q, dq]
+  integrator:              # CVODE BDF, direct (LU) linear solver, on [q, dq]
     rtol: 1.0e-6
     atol: 1.0e-5           # q [rad], dq [rad/s]: far below the mocap noise
     max_step: 0.0          # [s], 0 = unlimited
     max_steps: 100000
+    linear_solver: schur   # schur (n x n, fast) | dense (SUNDIALS' 2n x 2n LU)
   valves:
     time_constant: 0.02    # first-order lag of each chamber [s]
     p_min: 0.0             # [kPa]

@@ -17,7 +17,7 @@ namespace {
 // config/plant.yaml's arm and plant settings, with a straight wall at y = 0.1 m
 // above the arm (outward side -y) so the bending arm hits it every cycle.
 std::string benchConfig(const std::string& rtol, const std::string& points,
-                        const std::string& atol) {
+                        const std::string& atol, const std::string& linear_solver = "schur") {
   return R"(
 robot:
   segments: 5
@@ -34,7 +34,7 @@ surfaces:
 plant:
   period: 0.001
   seed: 3
-  integrator: {rtol: )" + rtol + R"(, atol: )" + atol + R"(}
+  integrator: {rtol: )" + rtol + R"(, atol: )" + atol + R"(, linear_solver: )" + linear_solver + R"(}
   valves: {time_constant: 0.02, p_min: 0.0, p_max: 150.0}
   friction: {viscous: 0.02, coulomb: 0.005}
   contact: {points: )" + points + R"(, stiffness: 2000.0, damping: 5.0, friction: 0.2}
@@ -75,10 +75,10 @@ class CountingSink : public softarm::plant::OfflineSink {
 };
 
 void runPlant(benchmark::State& st, const std::string& rtol, const std::string& points,
-              const std::string& atol) {
+              const std::string& atol, const std::string& linear_solver = "schur") {
   const double duration = 4.0;  // two cycles of the command
-  const softarm::plant::PlantConfig config =
-      softarm::plant::parsePlantConfigText(benchConfig(rtol, points, atol), "bench");
+  const softarm::plant::PlantConfig config = softarm::plant::parsePlantConfigText(
+      benchConfig(rtol, points, atol, linear_solver), "bench");
   const softarm::plant::PressureSchedule schedule = commands(duration, config.n());
   long events = 0, steps = 0, rhs = 0, jac = 0, fails = 0, setups = 0;
   for (auto _ : st) {
@@ -105,6 +105,9 @@ void runPlant(benchmark::State& st, const std::string& rtol, const std::string& 
 
 // config/plant.yaml's tolerances (rtol 1e-6, atol 1e-5): the headline figure.
 void BM_PlantOffline(benchmark::State& st) { runPlant(st, "1.0e-6", "tip", "1.0e-5"); }
+// The same with SUNDIALS' dense LU on the whole 2n x 2n Newton matrix: the
+// same-run reference for the Schur-complement solver.
+void BM_PlantOffline_DenseLu(benchmark::State& st) { runPlant(st, "1.0e-6", "tip", "1.0e-5", "dense"); }
 // Contact at every segment tip (5 contact pairs with root functions).
 void BM_PlantOffline_AllTips(benchmark::State& st) { runPlant(st, "1.0e-6", "all_tips", "1.0e-5"); }
 // Cost against accuracy: rtol x atol. The valve command changes every 1 ms put
@@ -118,6 +121,7 @@ void BM_PlantOffline_Tolerances(benchmark::State& st) {
 }  // namespace
 
 BENCHMARK(BM_PlantOffline)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_PlantOffline_DenseLu)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_PlantOffline_AllTips)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_PlantOffline_Tolerances)
     ->ArgNames({"rtol", "atol"})

@@ -56,6 +56,7 @@ TEST(PlantConfig, DefaultsOfAMinimalFile) {
   EXPECT_EQ(c.valves.time_constant.size(), 4);
   EXPECT_TRUE(c.surfaces.empty());
   EXPECT_EQ(c.contact.points, softarm::plant::ContactPoints::kTip);
+  EXPECT_EQ(c.integrator.linear_solver, softarm::plant::LinearSolverKind::kSchur);
   EXPECT_EQ(c.seed, 1u);
   EXPECT_EQ(c.lcm.channel_prefix, "SOFTARM_");
 }
@@ -73,6 +74,9 @@ TEST(PlantConfig, ErrorsNameTheirKey) {
   EXPECT_NE(errorOf(minimal("  initial: {pressures: 200}\n")).find("plant.initial.pressures | "),
             std::string::npos);
   EXPECT_NE(errorOf(minimal("  contact: {points: every}\n")).find("plant.contact.points | "),
+            std::string::npos);
+  EXPECT_NE(errorOf(minimal("  integrator: {linear_solver: klu}\n"))
+                .find("plant.integrator.linear_solver | "),
             std::string::npos);
   EXPECT_NE(errorOf(minimal("  valves: {p_min: 10, p_max: 5}\n")).find("plant.valves.p_max | "),
             std::string::npos);

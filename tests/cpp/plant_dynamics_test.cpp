@@ -249,12 +249,18 @@ TEST(PlantDynamics, ModesRootsAndTransitions) {
   }
 }
 
-TEST(ValveLag, ClosedFormAndClamp) {
+// Valve limits [0, 150] kPa for `segments` segments (2 chambers each).
+softarm::PressureLimits valveLimits(int segments) {
   softarm::PressureLimits limits;
-  limits.alpha = Eigen::VectorXd::Constant(1, 0.004);
+  limits.alpha = Eigen::VectorXd::Constant(segments, 0.004);
   limits.p_min = 0.0;
   limits.p_max = 150.0;
   limits.p_bias = 0.0;
+  return limits;
+}
+
+TEST(ValveLag, ClosedFormAndClamp) {
+  const softarm::PressureLimits limits = valveLimits(1);
   const Eigen::Vector2d tau(0.02, 0.05);
   softarm::plant::ValveLag lag(limits, tau, Eigen::Vector2d(50.0, 50.0));
   Eigen::VectorXd p(2);
@@ -270,6 +276,20 @@ TEST(ValveLag, ClosedFormAndClamp) {
   Eigen::VectorXd q(2);
   lag.pressuresAt(1.03, q);
   EXPECT_NEAR((q - p).norm(), 0.0, 1e-12);
+}
+
+// Equal time constants take the one-exponential path; it is the same lag.
+TEST(ValveLag, EqualTimeConstantsAreTheSameLag) {
+  const softarm::PressureLimits limits = valveLimits(2);
+  const Eigen::Vector4d tau = Eigen::Vector4d::Constant(0.03);
+  const Eigen::Vector4d start(10.0, 20.0, 30.0, 40.0), target(100.0, 0.0, 60.0, 140.0);
+  softarm::plant::ValveLag lag(limits, tau, start);
+  lag.command(0.5, target);
+  Eigen::VectorXd p(4);
+  lag.pressuresAt(0.52, p);
+  for (int j = 0; j < 4; ++j) {
+    EXPECT_NEAR(p[j], target[j] + (start[j] - target[j]) * std::exp(-0.02 / 0.03), 1e-12) << j;
+  }
 }
 
 TEST(PlantDynamics, RightHandSideAndRootsDoNotAllocate) {

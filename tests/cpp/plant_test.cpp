@@ -163,6 +163,40 @@ TEST(Plant, ContactOnsetIsBetweenTheSamplesAround) {
   EXPECT_GE(plant.stats().restarts, 1);
 }
 
+// The Schur-complement Newton solver against SUNDIALS' dense LU on the same
+// run (tight tolerances, contact made and broken, commands every 1 ms): the
+// same trajectory and events, and no more Newton work. Newton forgives small
+// errors in its linear solve, so this end-to-end check is coarse; the solve
+// itself is checked against the dense LU in second_order_solver_test.cpp.
+TEST(Plant, LinearSolversAgree) {
+  PlantConfig schur = parse(config("  integrator: {rtol: 1.0e-9, atol: 1.0e-10}\n"));
+  PlantConfig dense = parse(config("  integrator: {rtol: 1.0e-9, atol: 1.0e-10, linear_solver: dense}\n"));
+  ASSERT_EQ(schur.integrator.linear_solver, softarm::plant::LinearSolverKind::kSchur);
+  ASSERT_EQ(dense.integrator.linear_solver, softarm::plant::LinearSolverKind::kDense);
+  Plant a(schur), b(dense);
+  double worst = 0.0;
+  std::vector<double> onsets_a, onsets_b;
+  softarm::plant::ContactEvent e;
+  for (int k = 1; k <= 600; ++k) {
+    const Eigen::VectorXd command = bend(40.0 * std::sin(2.0 * M_PI * 2.5 * k * 1e-3));
+    a.setCommand(command);
+    b.setCommand(command);
+    a.advanceTo(k * 1000000);
+    b.advanceTo(k * 1000000);
+    worst = std::max(worst, (a.truth().q - b.truth().q).cwiseAbs().maxCoeff());
+    while (a.popEvent(e)) onsets_a.push_back(e.time);
+    while (b.popEvent(e)) onsets_b.push_back(e.time);
+  }
+  EXPECT_LT(worst, 1e-7);
+  ASSERT_GE(onsets_a.size(), 2u);  // contact made and broken
+  ASSERT_EQ(onsets_a.size(), onsets_b.size());
+  for (size_t i = 0; i < onsets_a.size(); ++i) EXPECT_NEAR(onsets_a[i], onsets_b[i], 1e-8);
+  const auto sa = a.stats(), sb = b.stats();
+  EXPECT_NEAR(static_cast<double>(sa.steps), static_cast<double>(sb.steps), 0.03 * sb.steps);
+  EXPECT_NEAR(static_cast<double>(sa.newton_iterations), static_cast<double>(sb.newton_iterations),
+              0.03 * sb.newton_iterations);
+}
+
 TEST(Plant, SteadyStateDoesNotAllocate) {
   Plant plant(parse(config()));
   softarm::plant::MocapSample m;

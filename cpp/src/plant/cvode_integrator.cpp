@@ -10,6 +10,9 @@
 #include <limits>
 #include <stdexcept>
 
+#include "second_order_linear_solver.hpp"
+#include "second_order_matrix.hpp"
+
 namespace softarm::plant {
 namespace {
 
@@ -59,11 +62,22 @@ CvodeIntegrator::CvodeIntegrator(PlantDynamics& dynamics, const IntegratorSettin
   check(CVodeInit(cvode_, rhsCallback, t0, y), "CVodeInit");
   check(CVodeSetUserData(cvode_, this), "CVodeSetUserData");
   check(CVodeSStolerances(cvode_, settings.rtol, settings.atol), "CVodeSStolerances");
-  SUNMatrix A = SUNDenseMatrix(size, size, ctx);
-  matrix_ = A;
-  SUNLinearSolver LS = SUNLinSol_Dense(y, A, ctx);
+  SUNMatrix A = nullptr;
+  SUNLinearSolver LS = nullptr;
+  if (settings.linear_solver == LinearSolverKind::kSchur) {
+    // y = [q, dq]: the Newton matrices keep only their non-structural blocks and
+    // are solved on their n x n Schur complement (second_order_*.hpp).
+    A = newSecondOrderMatrix(dynamics.n(), ctx);
+    matrix_ = A;
+    LS = newSecondOrderLinearSolver(dynamics.n(), ctx);
+  } else {
+    A = SUNDenseMatrix(size, size, ctx);
+    matrix_ = A;
+    if (A == nullptr) throw std::runtime_error("CVODE: cannot allocate the Newton matrix");
+    LS = SUNLinSol_Dense(y, A, ctx);
+    if (LS == nullptr) throw std::runtime_error("CVODE: cannot allocate the dense linear solver");
+  }
   solver_ = LS;
-  if (A == nullptr || LS == nullptr) throw std::runtime_error("CVODE: cannot allocate the linear solver");
   check(CVodeSetLinearSolver(cvode_, LS, A), "CVodeSetLinearSolver");
   check(CVodeSetJacFn(cvode_, jacobianCallback), "CVodeSetJacFn");
   weights_ = N_VNew_Serial(size, ctx);
@@ -121,11 +135,17 @@ CvodeIntegrator::Result CvodeIntegrator::advance(double t_stop) {
 
 int CvodeIntegrator::jacobian(double t, N_Vector y, N_Vector fy, SUNMatrix J, N_Vector y_shifted,
                               N_Vector f_shifted) {
-  // Forward differences column by column as CVODE's own difference-quotient
-  // Jacobian does (same increments), but into the work vectors CVODE passes,
-  // where its version allocates a vector header per evaluation. The q rows are
-  // exact: d(q')/d(dq) = I, d(q')/dq = 0.
+  // The q rows are exact (d(q')/d(dq) = I, d(q')/dq = 0; in the structured
+  // matrix alpha = 0, beta = 1); the ddq rows are forward differences column by
+  // column with the increments of CVODE's own difference-quotient Jacobian,
+  // into the work vectors CVODE passes (its version allocates a vector header
+  // per evaluation, and it cannot fill the structured matrix).
   const int size = dynamics_.stateSize(), n = dynamics_.n();
+  const bool structured = isSecondOrderMatrix(J);
+  if (structured) {
+    secondOrderBlocks(J).alpha = 0.0;
+    secondOrderBlocks(J).beta = 1.0;
+  }
   N_Vector w = static_cast<N_Vector>(weights_);
   CVodeGetErrWeights(cvode_, w);
   double h = 0.0;
@@ -145,9 +165,15 @@ int CvodeIntegrator::jacobian(double t, N_Vector y, N_Vector fy, SUNMatrix J, N_
     ys[j] = yv[j] + inc;
     dynamics_.derivatives(t, ys, N_VGetArrayPointer(f_shifted));
     ys[j] = yv[j];
-    double* column = SUNDenseMatrix_Column(J, j);
-    for (int i = 0; i < n; ++i) column[i] = j == n + i ? 1.0 : 0.0;
-    for (int i = n; i < size; ++i) column[i] = (fs[i] - fv[i]) / inc;
+    if (structured) {
+      SecondOrderBlocks& blocks = secondOrderBlocks(J);
+      auto column = j < n ? blocks.lower_left.col(j) : blocks.lower_right.col(j - n);
+      for (int i = 0; i < n; ++i) column[i] = (fs[n + i] - fv[n + i]) / inc;
+    } else {
+      double* column = SUNDenseMatrix_Column(J, j);
+      for (int i = 0; i < n; ++i) column[i] = j == n + i ? 1.0 : 0.0;
+      for (int i = n; i < size; ++i) column[i] = (fs[i] - fv[i]) / inc;
+    }
   }
   ++jacobian_evaluations_;
   return 0;

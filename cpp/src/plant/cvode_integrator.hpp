@@ -1,5 +1,7 @@
-// SUNDIALS CVODE (BDF, dense direct linear solver, root finding) over a
-// PlantDynamics. Private to the plant library: the public headers stay free of
+// SUNDIALS CVODE (BDF, Newton with a direct LU linear solver, root finding)
+// over a PlantDynamics. The Newton systems are solved on their n x n Schur
+// complement by default (second_order_linear_solver.hpp), or by SUNDIALS'
+// dense solver on the whole 2n x 2n matrix (IntegratorSettings::linear_solver). Private to the plant library: the public headers stay free of
 // SUNDIALS.
 #pragma once
 

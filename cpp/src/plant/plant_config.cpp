@@ -93,12 +93,17 @@ void parsePlantSection(const detail::YamlSection& p, PlantConfig& c) {
                                  c.valves.p_min, c.valves.p_max);
 
   const detail::YamlSection integ = optionalSection(p, "integrator");
-  integ.rejectUnknownKeys({"rtol", "atol", "max_step", "max_steps"});
+  integ.rejectUnknownKeys({"rtol", "atol", "max_step", "max_steps", "linear_solver"});
   c.integrator.rtol = integ.numberOr("rtol", 1e-6, 1e-14, 1e-1);
   c.integrator.atol = integ.numberOr("atol", 1e-5, kTiny, 1.0);
   c.integrator.max_step = integ.numberOr("max_step", 0.0, 0.0, kInf);
   c.integrator.max_steps = integ.has("max_steps") ? integ.integer("max_steps", 10, 100000000)
                                                   : 100000;
+  if (integ.has("linear_solver")) {
+    c.integrator.linear_solver = integ.choice("linear_solver", {"schur", "dense"}) == "schur"
+                                     ? LinearSolverKind::kSchur
+                                     : LinearSolverKind::kDense;
+  }
 
   const detail::YamlSection fr = optionalSection(p, "friction");
   fr.rejectUnknownKeys({"viscous", "coulomb", "normal_acceleration", "regularization_velocity"});

@@ -10,7 +10,9 @@ ValveLag::ValveLag(const PressureLimits& limits, const Eigen::VectorXd& time_con
       inverse_time_constant_(time_constant.cwiseInverse()),
       u_(initial),
       p_start_(initial),
-      scratch_(initial.size()) {
+      scratch_(initial.size()),
+      uniform_(time_constant.size() > 0 &&
+               (time_constant.array() == time_constant[0]).all()) {
   clampChamberPressures(limits_, u_);
   p_start_ = u_;
 }
@@ -25,6 +27,11 @@ void ValveLag::command(double t, const Eigen::Ref<const Eigen::VectorXd>& u) {
 
 void ValveLag::pressuresAt(double t, Eigen::Ref<Eigen::VectorXd> out) const {
   const double dt = t - t_start_;
+  if (uniform_) {  // one exponential for all chambers (every right-hand side pays it)
+    const double decay = std::exp(-dt * inverse_time_constant_[0]);
+    for (Eigen::Index j = 0; j < u_.size(); ++j) out[j] = u_[j] + (p_start_[j] - u_[j]) * decay;
+    return;
+  }
   for (Eigen::Index j = 0; j < u_.size(); ++j) {
     out[j] = u_[j] + (p_start_[j] - u_[j]) * std::exp(-dt * inverse_time_constant_[j]);
   }

@@ -17,6 +17,9 @@
 //       atol: 1.0e-5              # on q [rad] and dq [rad/s]
 //       max_step: 0.0             # [s], 0 = CVODE's choice
 //       max_steps: 100000         # internal steps per output interval
+//       linear_solver: schur      # Newton systems: schur (n x n Schur complement of
+//                                 # the [q, dq] structure, the fast one) | dense
+//                                 # (SUNDIALS' dense LU of the 2n x 2n matrix)
 //     valves:
 //       time_constant: 0.02       # first-order lag [s], one number or 2n
 //       p_min: 0.0                # commands are clamped into [p_min, p_max] [kPa]
@@ -74,11 +77,19 @@ class Node;
 
 namespace softarm::plant {
 
+// How CVODE's Newton systems (I - gamma J) x = b are solved; both are direct
+// LU solvers with partial pivoting on the same matrix, so they agree to rounding.
+enum class LinearSolverKind {
+  kSchur,  // n x n Schur complement of the [q, dq] block structure (second_order_*.hpp)
+  kDense,  // SUNDIALS' SUNLinSol_Dense on the full 2n x 2n matrix (the reference)
+};
+
 struct IntegratorSettings {
   double rtol = 1e-6;
   double atol = 1e-5;  // q [rad], dq [rad/s]
   double max_step = 0.0;        // 0 = unlimited
   int max_steps = 100000;
+  LinearSolverKind linear_solver = LinearSolverKind::kSchur;
 };
 
 struct ValveSettings {

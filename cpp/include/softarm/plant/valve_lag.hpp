@@ -40,6 +40,7 @@ class ValveLag {
   Eigen::VectorXd u_;       // held command (clamped)
   Eigen::VectorXd p_start_; // pressures at the last update
   Eigen::VectorXd scratch_;
+  bool uniform_;            // every chamber has the same time constant
   double t_start_ = 0.0;
 };
 
