@@ -349,11 +349,12 @@ def machine_rows(build_dir: Path, results: Results) -> list[tuple[str, str]]:
         ("Commit", _git_head() + " (the working tree may differ)"),
         ("Pinning", f"`taskset -c {PINNED_CORE}` for both sides" if results.pinned
                     else "none (taskset unavailable or not permitted)"),
-        ("Python / numpy", f"{platform.python_version()} / {results.numpy_info.get('numpy_version', '?')}"
-                           + (f", OPENBLAS_CORETYPE={os.environ['OPENBLAS_CORETYPE']}"
-                              if os.environ.get("OPENBLAS_CORETYPE") else "")
-                           + ", one BLAS thread"),
     ]
+    if results.numpy_info:  # only the sections with a numpy reference ran one
+        rows.append(("Python / numpy", f"{platform.python_version()} / {results.numpy_info.get('numpy_version', '?')}"
+                     + (f", OPENBLAS_CORETYPE={os.environ['OPENBLAS_CORETYPE']}"
+                        if os.environ.get("OPENBLAS_CORETYPE") else "")
+                     + ", one BLAS thread"))
     if busy(results.load_at_start) or busy(results.load_at_end, own=1.0):
         rows.append(("Note", "the machine was busy (1-minute load, less the benchmark's own, reached "
                              f"{BUSY_LOAD:g}): other processes competed for the core, so the figures are "
