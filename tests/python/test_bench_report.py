@@ -120,3 +120,16 @@ def test_busy_machine_is_flagged_net_of_the_benchmark_itself():
     assert report.busy((1.2, 0.0, 0.0))
     assert not report.busy((1.5, 0.0, 0.0), own=1.0)
     assert report.busy((2.5, 0.0, 0.0), own=1.0)
+
+
+def test_machine_rows_name_only_what_the_section_has(tmp_path):
+    # No numpy reference ran: no numpy row. A busy machine: the note points at
+    # the cv column only where the section's tables have one.
+    results = report.Results(load_at_start=(3.0, 3.0, 3.0), load_at_end=(3.0, 3.0, 3.0))
+    rows = dict(report.machine_rows(tmp_path, results, cv_column=False))
+    assert "Python / numpy" not in rows
+    assert "pessimistic" in rows["Note"] and "cv column" not in rows["Note"]
+    results.numpy_info = {"numpy_version": np.__version__}
+    rows = dict(report.machine_rows(tmp_path, results))
+    assert rows["Python / numpy"].split(" / ")[1].startswith(np.__version__)
+    assert "cv column" in rows["Note"]

@@ -25,7 +25,7 @@ PLANT_TARGET = 100.0     # issue 4: simulated seconds per wall second
 
 
 def _header(build_dir: Path, results: report.Results) -> str:
-    rows = report.machine_rows(build_dir, results)
+    rows = report.machine_rows(build_dir, results, cv_column=False)  # these tables have none
     return "\n".join(["| | |", "|---|---|", *(f"| {k} | {v} |" for k, v in rows)])
 
 

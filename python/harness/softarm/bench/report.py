@@ -326,7 +326,7 @@ def _git_head() -> str:
     return done.stdout.strip() if done.returncode == 0 else "unknown"
 
 
-def machine_rows(build_dir: Path, results: Results) -> list[tuple[str, str]]:
+def machine_rows(build_dir: Path, results: Results, cv_column: bool = True) -> list[tuple[str, str]]:
     ctx = results.context
     cache = _cmake_cache(build_dir)
     build_type = cache.get("CMAKE_BUILD_TYPE") or "unknown (no CMAKE_BUILD_TYPE in CMakeCache.txt)"
@@ -358,7 +358,8 @@ def machine_rows(build_dir: Path, results: Results) -> list[tuple[str, str]]:
     if busy(results.load_at_start) or busy(results.load_at_end, own=1.0):
         rows.append(("Note", "the machine was busy (1-minute load, less the benchmark's own, reached "
                              f"{BUSY_LOAD:g}): other processes competed for the core, so the figures are "
-                             "pessimistic; the cv column shows which ones were disturbed"))
+                             "pessimistic" + ("; the cv column shows which ones were disturbed"
+                                              if cv_column else "")))
     if ctx.get("cpu_scaling_enabled"):
         rows.append(("Note", "CPU frequency scaling was enabled: C++ timings may be noisy"))
     if ctx.get("library_build_type") == "debug":
