@@ -1,8 +1,6 @@
 #include "softarm/contact_state_machine.hpp"
 
 #include <cmath>
-#include <stdexcept>
-#include <string>
 
 #include "softarm/model.hpp"
 
@@ -73,14 +71,17 @@ void validate(const ContactConfig& c) {
   }
 }
 
+namespace {
+size_t checkedLogCapacity(size_t capacity) {
+  if (capacity < 1) throw InvalidParameter("transition_log_capacity", "must be >= 1");
+  return capacity;
+}
+}  // namespace
+
 ContactStateMachine::ContactStateMachine(const ContactConfig& config, const Surface& surface,
                                          size_t transition_log_capacity)
-    : config_(config), surface_(surface) {
+    : config_(config), surface_(surface), log_(checkedLogCapacity(transition_log_capacity)) {
   validate(config_);
-  if (transition_log_capacity < 1) {
-    throw InvalidParameter("transition_log_capacity", "must be >= 1");
-  }
-  log_.resize(transition_log_capacity);
   setTargets(config_.x0, config_.x_target);
 }
 
@@ -98,22 +99,8 @@ void ContactStateMachine::setApproach(const Eigen::Vector2d& point) {
 }
 
 void ContactStateMachine::enter(double t, ContactState to, const char* reason) {
-  ContactTransition& slot = log_[count_ % log_.size()];
-  slot.time = t;
-  slot.from = state_;
-  slot.to = to;
-  slot.reason = reason;
-  ++count_;
+  log_.record(ContactTransition{t, state_, to, reason});
   state_ = to;
-}
-
-const ContactTransition& ContactStateMachine::transition(size_t i_from_oldest_kept) const {
-  const size_t kept = transitionsKept();
-  if (i_from_oldest_kept >= kept) {
-    throw std::out_of_range("transition index " + std::to_string(i_from_oldest_kept) +
-                            " >= kept " + std::to_string(kept));
-  }
-  return log_[(count_ - kept + i_from_oldest_kept) % log_.size()];
 }
 
 bool ContactStateMachine::start(double t) {

@@ -113,24 +113,9 @@ Controller::Controller(const ControllerConfig& config)
   status_.mocap_age = std::numeric_limits<double>::infinity();
 }
 
-size_t Controller::transitionsKept() const {
-  return transition_count_ < log_.size() ? transition_count_ : log_.size();
-}
-
-const ControllerTransition& Controller::transition(size_t i) const {
-  const size_t kept = transitionsKept();
-  const size_t oldest = transition_count_ - kept;
-  return log_[(oldest + i) % log_.size()];
-}
-
 void Controller::enter(int64_t now, ControllerState to, const char* reason) {
   if (to == state_) return;
-  ControllerTransition& t = log_[transition_count_ % log_.size()];
-  t.utime = now;
-  t.from = state_;
-  t.to = to;
-  t.reason = reason;
-  ++transition_count_;
+  log_.record(ControllerTransition{now, state_, to, reason});
   state_ = to;
 }
 

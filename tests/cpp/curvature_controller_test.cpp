@@ -139,12 +139,7 @@ softarm::detail::YamlSection section(const std::string& text) {
 }
 
 std::string configErrorKey(const std::string& text, int n) {
-  try {
-    softarm::parseCurvatureGains(section(text), n);
-  } catch (const softarm::ConfigError& e) {
-    return e.key();
-  }
-  return "(accepted)";
+  return softarm::testing::configErrorKey([&] { softarm::parseCurvatureGains(section(text), n); });
 }
 
 TEST(CurvatureConfig, ParsesScalarsAndListsAndNamesBadKeys) {

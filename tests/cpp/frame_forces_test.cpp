@@ -12,24 +12,10 @@
 
 namespace {
 
+using softarm::testing::frameJacobianByDifferences;
 using softarm::testing::randomParameters;
 using softarm::testing::randomVector;
 
-// dp_k/dq by central differences of forwardKinematics (h^2 error ~1e-12).
-Eigen::MatrixXd jacobianByDifferences(const softarm::Model& model, softarm::Data& data,
-                                      const Eigen::VectorXd& q, int frame) {
-  const double h = 1e-6;
-  Eigen::MatrixXd J(2, model.n());
-  for (int j = 0; j < model.n(); ++j) {
-    Eigen::VectorXd qp = q, qm = q;
-    qp[j] += h;
-    qm[j] -= h;
-    const Eigen::MatrixX3d fp = softarm::forwardKinematics(model, data, qp);
-    const Eigen::MatrixX3d fm = softarm::forwardKinematics(model, data, qm);
-    J.col(j) = (fp.row(frame).head<2>() - fm.row(frame).head<2>()).transpose() / (2 * h);
-  }
-  return J;
-}
 
 class FrameForcesTest : public ::testing::TestWithParam<int> {};
 
@@ -41,7 +27,7 @@ TEST_P(FrameForcesTest, FrameJacobianMatchesDifferences) {
   for (int trial = 0; trial < 3; ++trial) {
     const Eigen::VectorXd q = randomVector(n, rng, 1.5);
     for (int k = 0; k <= n; ++k) {
-      const Eigen::MatrixXd Jfd = jacobianByDifferences(model, data, q, k);
+      const Eigen::MatrixXd Jfd = frameJacobianByDifferences(model, data, q, k);
       const Eigen::MatrixXd J = softarm::frameJacobian(model, data, q, k);
       EXPECT_LT((J - Jfd).cwiseAbs().maxCoeff(), 1e-8) << "frame " << k;
     }
@@ -56,7 +42,7 @@ TEST_P(FrameForcesTest, TransposeProductMatchesDifferences) {
   const Eigen::VectorXd q = randomVector(n, rng, 1.5);
   const Eigen::Vector2d f = randomVector(2, rng, 3.0);
   for (int k = 0; k <= n; ++k) {
-    const Eigen::VectorXd expected = jacobianByDifferences(model, data, q, k).transpose() * f;
+    const Eigen::VectorXd expected = frameJacobianByDifferences(model, data, q, k).transpose() * f;
     const Eigen::VectorXd got = softarm::frameJacobianTransposeTimes(model, data, q, k, f);
     EXPECT_LT((got - expected).cwiseAbs().maxCoeff(), 1e-8) << "frame " << k;
   }
@@ -76,7 +62,7 @@ TEST_P(FrameForcesTest, SumOfFrameForcesMatchesDifferences) {
   for (int k = 0; k <= n; ++k) forces.col(k) = randomVector(2, rng, 2.0);
   Eigen::VectorXd expected = Eigen::VectorXd::Zero(n);
   for (int k = 0; k <= n; ++k) {
-    expected += jacobianByDifferences(model, data, q, k).transpose() * forces.col(k);
+    expected += frameJacobianByDifferences(model, data, q, k).transpose() * forces.col(k);
   }
   softarm::computeSegmentGeometry(model, data, q);
   const Eigen::VectorXd got = softarm::frameForcesTransposeTimesAtGeometry(model, data, forces);

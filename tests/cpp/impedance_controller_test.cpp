@@ -265,12 +265,7 @@ ImpedanceGains parseGains(const std::string& impedance_body) {
 }
 
 std::string gainsErrorKey(const std::string& body) {
-  try {
-    parseGains(body);
-  } catch (const softarm::ConfigError& e) {
-    return e.key();
-  }
-  return "(accepted)";
+  return softarm::testing::configErrorKey([&] { parseGains(body); });
 }
 
 const char* kGains =

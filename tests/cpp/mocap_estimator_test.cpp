@@ -17,6 +17,7 @@
 #include "softarm/kinematics.hpp"
 #include "softarm/mocap_estimator.hpp"
 #include "softarm/model.hpp"
+#include "test_util.hpp"
 
 namespace {
 
@@ -688,12 +689,7 @@ EstimatorConfig parseYaml(const std::string& text, int n) {
 }
 
 std::string yamlErrorKey(const std::string& text, int n) {
-  try {
-    parseYaml(text, n);
-  } catch (const softarm::ConfigError& e) {
-    return e.key();
-  }
-  return "(accepted)";
+  return softarm::testing::configErrorKey([&] { parseYaml(text, n); });
 }
 
 TEST(MocapEstimatorConfig, ParsesTheYamlSection) {

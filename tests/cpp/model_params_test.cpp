@@ -4,6 +4,7 @@
 #include <fstream>
 
 #include "softarm/robot_config.hpp"
+#include "test_util.hpp"
 
 namespace {
 
@@ -79,12 +80,8 @@ std::string writeTemp(const std::string& name, const std::string& text) {
 }
 
 std::string configErrorKey(const std::string& yaml) {
-  try {
-    softarm::loadRobotConfig(writeTemp("robot_bad.yaml", yaml));
-  } catch (const softarm::ConfigError& e) {
-    return e.key();
-  }
-  return "(accepted)";
+  return softarm::testing::configErrorKey(
+      [&] { softarm::loadRobotConfig(writeTemp("robot_bad.yaml", yaml)); });
 }
 
 TEST(RobotConfig, NominalFileLoads) {

@@ -16,6 +16,7 @@
 #include "softarm/kinematics.hpp"
 #include "softarm/plant/plant_dynamics.hpp"
 #include "softarm/plant/valve_lag.hpp"
+#include "test_util.hpp"
 
 namespace {
 
@@ -46,22 +47,6 @@ std::string config3(double wall_y, const std::string& points, const std::string&
 
 const std::string kNoFriction = "{viscous: 0.0, coulomb: 0.0}";
 
-// (2, n) Jacobian of frame k by central differences of forwardKinematics.
-Eigen::MatrixXd frameJacobianFd(const softarm::Model& model, softarm::Data& data,
-                                const Eigen::VectorXd& q, int k) {
-  const double h = 1e-6;
-  Eigen::MatrixXd J(2, model.n());
-  for (int j = 0; j < model.n(); ++j) {
-    Eigen::VectorXd qp = q, qm = q;
-    qp[j] += h;
-    qm[j] -= h;
-    J.col(j) = (softarm::forwardKinematics(model, data, qp).row(k).head<2>() -
-                softarm::forwardKinematics(model, data, qm).row(k).head<2>())
-                   .transpose() /
-               (2 * h);
-  }
-  return J;
-}
 
 // The penalty law for the wall y = wall_y with outward normal -y.
 Eigen::Vector2d wallForce(const Eigen::Vector2d& x, const Eigen::Vector2d& v, double wall_y) {
@@ -133,7 +118,7 @@ TEST(PlantDynamics, EveryTipContactSumsFrameJacobianForces) {
   Eigen::VectorXd tau = actuatorTorque(c, c.initial_pressures);
   int pressing = 0;
   for (int k = 1; k <= 3; ++k) {
-    const Eigen::MatrixXd Jk = frameJacobianFd(arm.model, arm.data, q, k);
+    const Eigen::MatrixXd Jk = softarm::testing::frameJacobianByDifferences(arm.model, arm.data, q, k);
     const Eigen::Vector2d xk = frames.row(k).head<2>().transpose();
     const Eigen::Vector2d f = wallForce(xk, Jk * dq, wall_y);
     pressing += f.squaredNorm() > 0.0 ? 1 : 0;

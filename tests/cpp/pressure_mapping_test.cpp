@@ -11,6 +11,7 @@
 #include "../../cpp/src/actuation_config.hpp"
 #include "softarm/pressure_mapping.hpp"
 #include "alloc_counter.hpp"
+#include "test_util.hpp"
 
 namespace {
 
@@ -198,12 +199,7 @@ TEST(ActuationConfig, ParsesAndNamesBadKeys) {
   EXPECT_EQ(l.slew_rate, 500.0);
   EXPECT_EQ(parse("p_bias: 50\np_min: 0\np_max: 150\n").slew_rate, 0.0);
   auto key = [&](const std::string& text) {
-    try {
-      parse(text);
-    } catch (const softarm::ConfigError& e) {
-      return e.key();
-    }
-    return std::string("(accepted)");
+    return softarm::testing::configErrorKey([&] { parse(text); });
   };
   EXPECT_EQ(key("p_bias: 50\np_min: 10\np_max: 10\n"), "controller.actuation.p_max");
   EXPECT_EQ(key("p_bias: 200\np_min: 0\np_max: 150\n"), "controller.actuation.p_bias");

@@ -3,7 +3,10 @@
 
 #include <Eigen/Core>
 #include <random>
+#include <string>
 
+#include "softarm/config_error.hpp"
+#include "softarm/kinematics.hpp"
 #include "softarm/model.hpp"
 
 namespace softarm::testing {
@@ -35,6 +38,34 @@ inline Eigen::VectorXd randomVector(int n, std::mt19937& rng, double scale) {
   Eigen::VectorXd v(n);
   for (int i = 0; i < n; ++i) v[i] = u(rng);
   return v;
+}
+
+// The key named by the ConfigError that parse() throws, or "(accepted)".
+template <class Parse>
+std::string configErrorKey(Parse&& parse) {
+  try {
+    parse();
+  } catch (const ConfigError& e) {
+    return e.key();
+  }
+  return "(accepted)";
+}
+
+// (2, n) Jacobian of frame k's position by central differences of
+// forwardKinematics (h^2 error ~1e-12): the reference for analytic Jacobians.
+inline Eigen::MatrixXd frameJacobianByDifferences(const Model& model, Data& data,
+                                                  const Eigen::VectorXd& q, int frame) {
+  const double h = 1e-6;
+  Eigen::MatrixXd J(2, model.n());
+  for (int j = 0; j < model.n(); ++j) {
+    Eigen::VectorXd qp = q, qm = q;
+    qp[j] += h;
+    qm[j] -= h;
+    const Eigen::MatrixX3d fp = forwardKinematics(model, data, qp);
+    const Eigen::MatrixX3d fm = forwardKinematics(model, data, qm);
+    J.col(j) = (fp.row(frame).head<2>() - fm.row(frame).head<2>()).transpose() / (2 * h);
+  }
+  return J;
 }
 
 }  // namespace softarm::testing

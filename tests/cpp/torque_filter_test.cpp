@@ -11,6 +11,7 @@
 #include "../../cpp/src/actuation_config.hpp"
 #include "softarm/torque_filter.hpp"
 #include "alloc_counter.hpp"
+#include "test_util.hpp"
 
 namespace {
 
@@ -160,12 +161,7 @@ TEST(TorqueFilterConfig, ParsesAndNamesBadKeys) {
   EXPECT_EQ(c.omega_n, Eigen::Vector3d::Constant(62.8));
   EXPECT_EQ(c.zeta, Eigen::Vector3d(0.7, 0.8, 0.9));
   auto key = [&](const std::string& text) {
-    try {
-      parse(text);
-    } catch (const softarm::ConfigError& e) {
-      return e.key();
-    }
-    return std::string("(accepted)");
+    return softarm::testing::configErrorKey([&] { parse(text); });
   };
   EXPECT_EQ(key("omega_n: 0\nzeta: 0.7\n"), "controller.filter.omega_n");
   EXPECT_EQ(key("omega_n: [1, 2, -3]\nzeta: 0.7\n"), "controller.filter.omega_n[2]");

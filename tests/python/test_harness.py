@@ -30,17 +30,7 @@ from softarm.netns import network
 from softarm.processes import Supervisor, still_running
 from softarm.scenario import ScenarioError, load_scenario
 
-REPO = Path(__file__).resolve().parents[2]
-SCENARIOS = REPO / "config" / "scenarios"
-
-
-def _require_binaries():
-    try:
-        paths.binary("softarm-plant")
-        paths.binary("softarm-controller")
-        paths.system_program("lcm-logger", "liblcm-bin")
-    except paths.MissingBinary as e:
-        pytest.skip(str(e))
+from harness_support import REPO, SCENARIOS, require_binaries
 
 
 def _scenario_copy(tmp_path: Path, name: str, edit) -> Path:
@@ -176,7 +166,7 @@ def _processes_mentioning(text: str):
 
 
 def test_no_process_left_when_the_plant_dies_midway(tmp_path):
-    _require_binaries()
+    require_binaries()
     path = _scenario_copy(tmp_path, "surface_following", _short)
     harness = Harness(tmp_path / "runs", plots=False)
     killed = []
@@ -200,7 +190,7 @@ def test_no_process_left_when_the_plant_dies_midway(tmp_path):
 
 
 def test_no_process_left_after_ctrl_c_in_the_harness(tmp_path):
-    _require_binaries()
+    require_binaries()
     path = _scenario_copy(tmp_path, "surface_following", _short)
 
     def progress(line):
@@ -243,7 +233,7 @@ def _wait_none_left(marker: str, timeout: float):
 
 
 def test_cli_sigint_stops_every_process_and_exits_130(tmp_path):
-    _require_binaries()
+    require_binaries()
     path = _scenario_copy(tmp_path, "surface_following", lambda d: _short(d, 30.0))
     proc, _ = _start_cli(tmp_path, path)
     os.kill(proc.pid, signal.SIGINT)
@@ -256,7 +246,7 @@ def test_cli_sigint_stops_every_process_and_exits_130(tmp_path):
 
 
 def test_the_children_die_with_a_killed_harness(tmp_path):
-    _require_binaries()
+    require_binaries()
     path = _scenario_copy(tmp_path, "surface_following", lambda d: _short(d, 30.0))
     proc, _ = _start_cli(tmp_path, path)
     running = [p for p in _processes_mentioning(str(tmp_path / "out")) if p[0] != proc.pid]
@@ -289,7 +279,7 @@ def test_supervisor_escalates_to_sigkill_and_reaps(tmp_path):
 # ---- replay with the real lcm-logplayer ----------------------------------------------------------------
 @pytest.fixture(scope="module")
 def short_log(tmp_path_factory):
-    _require_binaries()
+    require_binaries()
     tmp = tmp_path_factory.mktemp("short")
     def edit(doc):
         doc.update(duration=2.2, acceptance={})

@@ -21,7 +21,6 @@ import numpy as np
 import pytest
 import yaml
 
-from softarm import paths
 from softarm.controller_status_t import controller_status_t
 from softarm.harness import Harness
 from softarm.plant_state_t import plant_state_t
@@ -29,21 +28,11 @@ from softarm.processes import still_running
 from softarm.task_command_t import task_command_t
 from softarm.valve_command_t import valve_command_t
 
-REPO = Path(__file__).resolve().parents[2]
-SCENARIOS = REPO / "config" / "scenarios"
-
-
-def _require_binaries():
-    try:
-        paths.binary("softarm-plant")
-        paths.binary("softarm-controller")
-        paths.system_program("lcm-logger", "liblcm-bin")
-    except paths.MissingBinary as e:
-        pytest.skip(str(e))
+from harness_support import SCENARIOS, require_binaries
 
 
 def _run(name: str, tmp_path_factory):
-    _require_binaries()
+    require_binaries()
     lines = []
     harness = Harness(progress=lines.append)
     result = harness.run(SCENARIOS / f"{name}.yaml", directory=tmp_path_factory.mktemp(name))

@@ -47,9 +47,9 @@
 
 #include <Eigen/Core>
 #include <cstddef>
-#include <vector>
 
 #include "softarm/surface.hpp"
+#include "softarm/transition_log.hpp"
 
 namespace softarm {
 
@@ -131,9 +131,11 @@ class ContactStateMachine {
   // Transition log: the newest transitionsKept() (<= capacity) are kept,
   // transition(0) is the oldest kept, transition(transitionsKept() - 1) the
   // newest; transitionCount() counts every transition since construction.
-  size_t transitionCount() const { return count_; }
-  size_t transitionsKept() const { return count_ < log_.size() ? count_ : log_.size(); }
-  const ContactTransition& transition(size_t i_from_oldest_kept) const;
+  size_t transitionCount() const { return log_.count(); }
+  size_t transitionsKept() const { return log_.kept(); }
+  const ContactTransition& transition(size_t i_from_oldest_kept) const {
+    return log_.at(i_from_oldest_kept);
+  }
 
  private:
   void enter(double t, ContactState to, const char* reason);
@@ -155,8 +157,7 @@ class ContactStateMachine {
   Eigen::Vector2d approach_target_ = Eigen::Vector2d::Zero();  // x_d while approaching
   Eigen::Vector2d explore_target_ = Eigen::Vector2d::Zero();
   Eigen::Vector2d last_contact_point_ = Eigen::Vector2d::Zero();
-  std::vector<ContactTransition> log_;  // ring buffer, sized at construction
-  size_t count_ = 0;
+  TransitionLog<ContactTransition> log_;
 };
 
 }  // namespace softarm

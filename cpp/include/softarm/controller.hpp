@@ -142,9 +142,11 @@ class Controller {
   double period() const { return dt_; }
 
   // Transition log: ring buffer of the most recent, oldest first.
-  size_t transitionCount() const { return transition_count_; }
-  size_t transitionsKept() const;
-  const ControllerTransition& transition(size_t i_from_oldest_kept) const;
+  size_t transitionCount() const { return log_.count(); }
+  size_t transitionsKept() const { return log_.kept(); }
+  const ControllerTransition& transition(size_t i_from_oldest_kept) const {
+    return log_.at(i_from_oldest_kept);
+  }
 
  private:
   void enter(int64_t now, ControllerState to, const char* reason);
@@ -193,8 +195,7 @@ class Controller {
 
   ValveCommand command_;
   ControllerStatus status_;
-  std::vector<ControllerTransition> log_;
-  size_t transition_count_ = 0;
+  TransitionLog<ControllerTransition> log_;
 };
 
 }  // namespace softarm
