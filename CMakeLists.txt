@@ -102,6 +102,7 @@ if(SOFTARM_BUILD_APPS)
     CLI11::CLI11)
   add_dependencies(softarm-plant softarm_lcmtypes_gen)
   add_subdirectory(cpp/apps/controller)
+  add_subdirectory(cpp/apps/recorder)
 endif()
 
 # ---- tests ----

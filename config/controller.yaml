@@ -76,5 +76,12 @@ controller:
   safety:
     mocap_timeout: 0.05      # no accepted frame for this long → FAULT [s]
     contact_timeout: 0.1     # no force reading for this long → sensor invalid [s]
+    # Time (SPEC 3): every input is judged against the controller's clock
+    # (wall: realtime at the tick; sim: the tick's simulated time). A message
+    # stamped more than max_clock_skew ahead, or older than its channel's
+    # timeout (mocap_timeout, contact_timeout, task_timeout), is rejected and
+    # counted; publishers on another host need synchronised clocks (chrony/PTP).
+    max_clock_skew: 0.01     # [s], below mocap_timeout / 2
+    task_timeout: 1.0        # a task stamped longer ago is refused [s]
     action: vent             # hold (last safe pressures) | vent (p_bias everywhere)
     recovery: automatic      # automatic (fresh mocap) | reset (RESET_FAULT task)

@@ -3,7 +3,11 @@
 //   softarm-plant --config FILE --clock wall|sim|offline [--lcm-url URL]
 //                 [--duration S] [--seed N] [--log FILE.lcmlog] [--csv FILE.csv]
 //                 [--pressures FILE.csv] [--expect-segments N] [--channel-prefix P]
+//                 [--tasks FILE.lcmlog] [--recorder]
 //
+// sim mode: --tasks carries a scenario's task schedule into the lockstep (see
+// plant_clock_modes.hpp); --recorder waits for softarm-recorder's ack of every
+// clock, so the bus log of the run is complete.
 // offline needs --pressures (time + 2n chamber pressures per row, held until
 // the next row) and --log and/or --csv. --expect-segments N: the segment count
 // of the controller's config; a plant config with another count is refused at
@@ -21,6 +25,7 @@
 #include <optional>
 #include <string>
 
+#include "common/signals.hpp"
 #include "plant/plant_clock_modes.hpp"
 #include "plant/plant_outputs.hpp"
 #include "softarm/config_error.hpp"
@@ -63,6 +68,12 @@ int main(int argc, char** argv) {
                  "segment count of the controller's config; a different plant config is an error")
       ->check(CLI::PositiveNumber);
   app.add_option("--channel-prefix", prefix, "channel prefix (default: plant.lcm.channel_prefix)");
+  std::string tasks_path;
+  bool recorder = false;
+  app.add_option("--tasks", tasks_path,
+                 "sim: LCM log of task_command_t events at their scenario times; each rides in the "
+                 "sim clock of its tick");
+  app.add_flag("--recorder", recorder, "sim: wait for softarm-recorder's ack of every clock");
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -99,6 +110,9 @@ int main(int argc, char** argv) {
   } else if (!pressures_path.empty()) {
     return fail(2, "--pressures is for --clock offline only");
   }
+  if (clock != "sim" && (!tasks_path.empty() || recorder)) {
+    return fail(2, "--tasks and --recorder are for --clock sim only");
+  }
 
   // SIGINT/SIGTERM only set a flag. In the LCM modes they stay blocked except
   // inside the waits (ppoll), so the flag is seen without races.
@@ -110,15 +124,16 @@ int main(int argc, char** argv) {
   softarm::plant_app::ClockOptions options;
   options.duration_ns = duration_ns;
   options.lcm_url = config.lcm.url;
-  if (clock != "offline") {
-    sigset_t blocked;
-    sigemptyset(&blocked);
-    sigaddset(&blocked, SIGINT);
-    sigaddset(&blocked, SIGTERM);
-    sigprocmask(SIG_BLOCK, &blocked, &options.wait_mask);
-    sigdelset(&options.wait_mask, SIGINT);
-    sigdelset(&options.wait_mask, SIGTERM);
+  options.recorder = recorder;
+  if (!tasks_path.empty()) {
+    try {
+      options.tasks = softarm::plant_app::loadTaskSchedule(
+          tasks_path, std::llround(config.period * 1e9));
+    } catch (const std::exception& e) {
+      return fail(2, e.what());
+    }
   }
+  if (clock != "offline") options.wait_mask = softarm::apps::blockStopSignals();
 
   try {
     softarm::plant::Plant plant(config, seed ? *seed : config.seed);

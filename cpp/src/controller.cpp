@@ -1,5 +1,6 @@
 #include "softarm/controller.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -41,13 +42,30 @@ const char* counterName(Counter c) {
     case Counter::kMocapTimeBackwards: return "mocap.time_backwards";
     case Counter::kMocapMissingBody: return "mocap.missing_body";
     case Counter::kMocapUnknownBody: return "mocap.unknown_body";
+    case Counter::kMocapFuture: return "mocap.future";
+    case Counter::kMocapTooOld: return "mocap.too_old";
     case Counter::kContactAccepted: return "contact.accepted";
     case Counter::kContactNonFinite: return "contact.non_finite";
     case Counter::kContactTimeBackwards: return "contact.time_backwards";
+    case Counter::kContactFuture: return "contact.future";
+    case Counter::kContactTooOld: return "contact.too_old";
     case Counter::kTaskAccepted: return "task.accepted";
     case Counter::kTaskRejected: return "task.rejected";
+    case Counter::kTaskFuture: return "task.future";
+    case Counter::kTaskTooOld: return "task.too_old";
+    case Counter::kTaskTimeBackwards: return "task.time_backwards";
     case Counter::kFaults: return "faults";
     case Counter::kCount: break;
+  }
+  return "?";
+}
+
+const char* toString(Input input) {
+  switch (input) {
+    case Input::kMocap: return "mocap";
+    case Input::kContact: return "contact";
+    case Input::kTask: return "task";
+    case Input::kCount: break;
   }
   return "?";
 }
@@ -79,6 +97,23 @@ Counter mocapCounter(MocapRejection r) {
 }
 
 constexpr size_t kTransitionLog = 64;
+
+int64_t toMicroseconds(double seconds) { return static_cast<int64_t>(std::llround(seconds * 1e6)); }
+
+// Rejection texts, per channel and reason (static storage, as the status keeps pointers).
+struct StampReasons {
+  const char* future;
+  const char* too_old;
+  const char* backwards;
+};
+constexpr StampReasons kStampReasons[] = {
+    {"mocap: frame stamped ahead of the controller's clock by more than max_clock_skew",
+     "mocap: frame older than mocap_timeout", "mocap: frame not after the last accepted one"},
+    {"contact: reading stamped ahead of the controller's clock by more than max_clock_skew",
+     "contact: reading older than contact_timeout", "contact: reading before the last accepted one"},
+    {"task: stamped ahead of the controller's clock by more than max_clock_skew",
+     "task: older than task_timeout", "task: stamped before the last accepted task"},
+};
 
 }  // namespace
 
@@ -148,9 +183,63 @@ void Controller::stopTask(int64_t now, const char* reason) {
   enter(now, ControllerState::kIdle, reason);
 }
 
-const char* Controller::resetFault(int64_t now) {
-  if (state_ != ControllerState::kFault) return nullptr;  // nothing to reset: accepted, no-op
+void Controller::reject(Input input, Counter c, const char* reason, int64_t now) {
+  count(c);
+  InputReport& r = report(input);
+  ++r.rejected;
+  r.last_rejection = reason;
+  r.last_rejection_utime = now;
+  status_.last_rejection = reason;
+}
+
+void Controller::accept(Input input, int64_t stamp, int64_t now) {
+  InputReport& r = report(input);
+  ++r.accepted;
+  r.seen = true;
+  r.last_stamp = stamp;
+  r.last_receipt = now;
+  r.offset_last = 1e-6 * static_cast<double>(now - stamp);
+  r.offset_min = std::min(r.offset_min, r.offset_last);
+  r.offset_max = std::max(r.offset_max, r.offset_last);
+}
+
+const char* Controller::judgeStamp(Input input, int64_t stamp, int64_t now, double max_age,
+                                   Counter future, Counter too_old, Counter backwards,
+                                   bool strictly_after) {
+  const StampReasons& why = kStampReasons[static_cast<size_t>(input)];
+  const InputReport& r = report(input);
+  const char* reason = nullptr;
+  Counter c = future;
+  if (stamp > now + toMicroseconds(config_.safety.max_clock_skew)) {
+    reason = why.future;
+  } else if (stamp < now - toMicroseconds(max_age)) {
+    reason = why.too_old;
+    c = too_old;
+  } else if (r.seen && (strictly_after ? stamp <= r.last_stamp : stamp < r.last_stamp)) {
+    reason = why.backwards;
+    c = backwards;
+  }
+  if (reason != nullptr) reject(input, c, reason, now);
+  return reason;
+}
+
+const char* Controller::refuseTask(const char* reason, int64_t now) {
+  reject(Input::kTask, Counter::kTaskRejected, reason, now);
+  return reason;
+}
+
+const char* Controller::resetFault(int64_t now, int64_t stamp) {
+  if (stamp != Task::kUnstamped &&
+      judgeStamp(Input::kTask, stamp, now, config_.safety.task_timeout, Counter::kTaskFuture,
+                 Counter::kTaskTooOld, Counter::kTaskTimeBackwards, false) != nullptr) {
+    return report(Input::kTask).last_rejection;
+  }
+  if (state_ != ControllerState::kFault) {  // nothing to reset: accepted, no-op
+    if (stamp != Task::kUnstamped) accept(Input::kTask, stamp, now);
+    return nullptr;
+  }
   if (!faultCleared()) return "fault persists: no fresh mocap";
+  if (stamp != Task::kUnstamped) accept(Input::kTask, stamp, now);
   if (mode_ == TaskMode::kImpedance) machines_[static_cast<size_t>(surface_)].clearFault(seconds(now));
   fault_reason_ = "";
   fault_nonfinite_ = false;
@@ -174,6 +263,11 @@ const char* Controller::submitTask(const Task& task, int64_t now) {
   if (!started_) {
     t0_utime_ = now;
     started_ = true;
+  }
+  if (task.utime != Task::kUnstamped &&
+      judgeStamp(Input::kTask, task.utime, now, config_.safety.task_timeout, Counter::kTaskFuture,
+                 Counter::kTaskTooOld, Counter::kTaskTimeBackwards, false) != nullptr) {
+    return report(Input::kTask).last_rejection;
   }
   const int n = model_.n();
   const char* reason = nullptr;
@@ -210,12 +304,10 @@ const char* Controller::submitTask(const Task& task, int64_t now) {
       reason = "pressure task outside [p_min, p_max]";
     }
   }
-  if (reason) {
-    count(Counter::kTaskRejected);
-    status_.last_rejection = reason;
-    return reason;
-  }
+  if (reason) return refuseTask(reason, now);
   count(Counter::kTaskAccepted);
+  if (task.utime != Task::kUnstamped) accept(Input::kTask, task.utime, now);
+  else ++report(Input::kTask).accepted;
 
   // Leave the current task.
   if (mode_ == TaskMode::kImpedance) machines_[static_cast<size_t>(surface_)].stop(seconds(now));
@@ -256,8 +348,18 @@ const char* Controller::submitTask(const Task& task, int64_t now) {
   return nullptr;
 }
 
-void Controller::ingestMocap(const MocapFrame& frame) {
-  if (estimator_.ingest(frame)) count(Counter::kMocapAccepted);
+bool Controller::ingestMocap(const MocapFrame& frame, int64_t now) {
+  // The clock checks first: the estimator's own check (utime not after its
+  // last frame) then only sees frames of a plausible time.
+  if (judgeStamp(Input::kMocap, frame.utime, now, config_.safety.mocap_timeout, Counter::kMocapFuture,
+                 Counter::kMocapTooOld, Counter::kMocapTimeBackwards, true) != nullptr) {
+    return false;
+  }
+  const bool accepted = estimator_.ingest(frame);
+  if (accepted) {
+    count(Counter::kMocapAccepted);
+    accept(Input::kMocap, frame.utime, now);
+  }
   // Mirror the estimator's per-reason counts (unknown bodies are counted even
   // on accepted frames).
   for (int r = 0; r < static_cast<int>(MocapRejection::kCount); ++r) {
@@ -265,27 +367,34 @@ void Controller::ingestMocap(const MocapFrame& frame) {
     const uint64_t now_count = estimator_.rejected(reason);
     const uint64_t seen = mocap_rejected_seen_[static_cast<size_t>(r)];
     if (now_count != seen) {
-      status_.counters[static_cast<size_t>(mocapCounter(reason))] += now_count - seen;
       mocap_rejected_seen_[static_cast<size_t>(r)] = now_count;
-      if (reason != MocapRejection::kUnknownBody) status_.last_rejection = toString(reason);
+      if (reason == MocapRejection::kUnknownBody) {
+        status_.counters[static_cast<size_t>(mocapCounter(reason))] += now_count - seen;
+      } else {
+        // One frame, one rejection: the estimator counts one reason per frame.
+        status_.counters[static_cast<size_t>(mocapCounter(reason))] += now_count - seen - 1;
+        reject(Input::kMocap, mocapCounter(reason), toString(reason), now);
+      }
     }
   }
+  return accepted;
 }
 
-void Controller::ingestContact(const ContactReading& reading) {
+bool Controller::ingestContact(const ContactReading& reading, int64_t now) {
   if (!reading.force.allFinite()) {
-    count(Counter::kContactNonFinite);
-    status_.last_rejection = "contact: non-finite force";
-    return;
+    reject(Input::kContact, Counter::kContactNonFinite, "contact: non-finite force", now);
+    return false;
   }
-  if (contact_seen_ && reading.utime < contact_.utime) {
-    count(Counter::kContactTimeBackwards);
-    status_.last_rejection = "contact: time going backwards";
-    return;
+  if (judgeStamp(Input::kContact, reading.utime, now, config_.safety.contact_timeout,
+                 Counter::kContactFuture, Counter::kContactTooOld, Counter::kContactTimeBackwards,
+                 false) != nullptr) {
+    return false;
   }
   contact_ = reading;
   contact_seen_ = true;
   count(Counter::kContactAccepted);
+  accept(Input::kContact, reading.utime, now);
+  return true;
 }
 
 void Controller::commandPressures(CommandMode mode,
@@ -316,8 +425,11 @@ void Controller::runLaw(int64_t now) {
   } else {
     ContactStateMachine& m = machines_[static_cast<size_t>(surface_)];
     const ContactState before = m.state();
+    // Valid while a reading was accepted within contact_timeout (from its receipt).
+    const InputReport& contact_report = report(Input::kContact);
     const bool sensor_valid =
-        contact_seen_ && 1e-6 * static_cast<double>(now - contact_.utime) <= config_.safety.contact_timeout;
+        contact_seen_ &&
+        1e-6 * static_cast<double>(now - contact_report.last_receipt) <= config_.safety.contact_timeout;
     computeSegmentGeometry(model_, data_, q);
     const Eigen::Vector2d x = data_.p.col(model_.n());
     const ContactOutput& out = m.update(t, x, contact_.force, sensor_valid);
@@ -358,11 +470,13 @@ const ValveCommand& Controller::tick(int64_t now, const MocapFrame* mocap,
     started_ = true;
   }
   ++status_.tick;
-  if (mocap) ingestMocap(*mocap);
-  if (contact) ingestContact(*contact);
+  if (mocap) ingestMocap(*mocap, now);
+  if (contact) ingestContact(*contact, now);
   estimator_.estimate(now);
-  status_.mocap_age = estimator_.initialized()
-                          ? 1e-6 * static_cast<double>(now - estimator_.lastFrameUtime())
+  // From the receipt, not the stamp: no stamp can make the age negative.
+  const InputReport& mocap_report = report(Input::kMocap);
+  status_.mocap_age = estimator_.initialized() && mocap_report.seen
+                          ? 1e-6 * static_cast<double>(now - mocap_report.last_receipt)
                           : std::numeric_limits<double>::infinity();
   status_.q = estimator_.q();
   status_.dq = estimator_.dq();

@@ -18,10 +18,19 @@ std::string directoryOf(const std::string& path) {
 }
 
 SafetyConfig parseSafety(const detail::YamlSection& s) {
-  s.rejectUnknownKeys({"mocap_timeout", "contact_timeout", "action", "recovery"});
+  s.rejectUnknownKeys({"mocap_timeout", "contact_timeout", "max_clock_skew", "task_timeout", "action",
+                       "recovery"});
   SafetyConfig c;
   c.mocap_timeout = s.number("mocap_timeout", 1e-4, 10.0);
   c.contact_timeout = s.numberOr("contact_timeout", c.contact_timeout, 1e-4, 10.0);
+  // Strictly below half the mocap timeout (SPEC 3): an accepted frame stamped
+  // max_clock_skew early holds off the next ones by at most that much.
+  c.max_clock_skew = s.numberOr("max_clock_skew", c.max_clock_skew, 0.0, 10.0);
+  if (!(c.max_clock_skew < 0.5 * c.mocap_timeout)) {
+    s.fail("max_clock_skew", "must be below half of mocap_timeout (" +
+                                 std::to_string(0.5 * c.mocap_timeout) + " s)");
+  }
+  c.task_timeout = s.numberOr("task_timeout", c.task_timeout, 1e-3, 3600.0);
   c.action = s.choice("action", {"hold", "vent"}) == "hold" ? SafeAction::kHold : SafeAction::kVent;
   c.recovery = s.choice("recovery", {"automatic", "reset"}) == "automatic"
                    ? FaultRecovery::kAutomatic

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "alloc_counter.hpp"
+#include "test_util.hpp"
 #include "softarm/controller.hpp"
 #include "softarm/dynamics.hpp"
 #include "softarm/kinematics.hpp"
@@ -306,7 +307,7 @@ TEST(ControllerTasks, MalformedInputsAreCountedByReason) {
   softarm::MocapFrame bad = loop.plant.mocap(loop.now());
   bad.bodies[2].position.x() = std::nan("");
   loop.controller.tick(loop.now(), &bad, nullptr);
-  bad = loop.plant.mocap(loop.now() - 100000);  // older than the last frame
+  bad = loop.plant.mocap(loop.now() - 20000);  // within mocap_timeout, older than the last frame
   loop.controller.tick(loop.now(), &bad, nullptr);
   softarm::ContactReading r;
   r.utime = loop.now();
@@ -317,6 +318,114 @@ TEST(ControllerTasks, MalformedInputsAreCountedByReason) {
   EXPECT_EQ(k[static_cast<size_t>(softarm::Counter::kMocapTimeBackwards)], 1u);
   EXPECT_EQ(k[static_cast<size_t>(softarm::Counter::kContactNonFinite)], 1u);
   EXPECT_EQ(k[static_cast<size_t>(softarm::Counter::kMocapAccepted)], 5u);
+}
+
+// SPEC 3 "Time": every stamp judged against the controller's clock; no stamp
+// moves a watermark unless accepted; staleness from the receipt.
+TEST(ControllerTime, StampsAreJudgedAgainstTheClockAndNeverLockAChannel) {
+  const ControllerConfig c = softarm::loadControllerConfig(kConfig);
+  ASSERT_DOUBLE_EQ(c.safety.max_clock_skew, 0.01);
+  Loop loop(c);
+  loop.run(20);
+  ASSERT_EQ(loop.controller.submitTask(constantCurvature(5, 0.1, true), loop.now()), nullptr);
+  loop.run(20);
+  const auto& s = loop.controller.status();
+  const auto count = [&](softarm::Counter k) { return s.counters[static_cast<size_t>(k)]; };
+  const auto& mocap = s.inputs[static_cast<size_t>(softarm::Input::kMocap)];
+  const uint64_t accepted = count(softarm::Counter::kMocapAccepted);
+
+  // Far in the future: rejected, the watermark stays, the next good frame is taken.
+  softarm::MocapFrame future = loop.plant.mocap(loop.now() + 1000000000000LL);
+  EXPECT_FALSE(loop.controller.ingestMocap(future, loop.now()));
+  EXPECT_EQ(count(softarm::Counter::kMocapFuture), 1u);
+  EXPECT_STREQ(mocap.last_rejection,
+               "mocap: frame stamped ahead of the controller's clock by more than max_clock_skew");
+  EXPECT_EQ(mocap.last_rejection_utime, loop.now());
+  softarm::MocapFrame good = loop.plant.mocap(loop.now());
+  EXPECT_TRUE(loop.controller.ingestMocap(good, loop.now()));
+  EXPECT_EQ(count(softarm::Counter::kMocapAccepted), accepted + 1);
+  // Too old (beyond mocap_timeout), and not after the last accepted one.
+  softarm::MocapFrame old = loop.plant.mocap(loop.now() - 60000);
+  EXPECT_FALSE(loop.controller.ingestMocap(old, loop.now()));
+  EXPECT_EQ(count(softarm::Counter::kMocapTooOld), 1u);
+  softarm::MocapFrame same = loop.plant.mocap(loop.now());
+  EXPECT_FALSE(loop.controller.ingestMocap(same, loop.now()));
+  EXPECT_EQ(count(softarm::Counter::kMocapTimeBackwards), 1u);
+  // Within the skew: accepted, its offset (receipt − stamp) negative.
+  loop.tick += 1;
+  softarm::MocapFrame early = loop.plant.mocap(loop.now() + 9000);
+  EXPECT_TRUE(loop.controller.ingestMocap(early, loop.now()));
+  EXPECT_NEAR(mocap.offset_last, -0.009, 1e-12);
+  EXPECT_NEAR(mocap.offset_min, -0.009, 1e-12);
+
+  // Stale from the receipt, not the stamp: the age is never negative and the
+  // fault comes at the first tick past mocap_timeout after that receipt.
+  const int64_t receipt = loop.now();
+  int64_t faulted_at = -1;
+  for (int k = 1; k < 100 && faulted_at < 0; ++k) {
+    const int64_t now = receipt + k * kPeriod;
+    loop.controller.tick(now, nullptr, nullptr);
+    EXPECT_GE(s.mocap_age, 0.0);
+    if (loop.controller.state() == ControllerState::kFault) faulted_at = now;
+  }
+  ASSERT_GT(faulted_at, 0);
+  EXPECT_LE(faulted_at, receipt + static_cast<int64_t>(c.safety.mocap_timeout * 1e6) + kPeriod);
+  EXPECT_STREQ(s.fault_reason, "stale mocap");
+}
+
+TEST(ControllerTime, ContactAndTaskStampsAreJudgedTheSameWay) {
+  const ControllerConfig c = softarm::loadControllerConfig(kConfig);
+  Loop loop(c);
+  loop.run(20);
+  const auto& s = loop.controller.status();
+  const auto count = [&](softarm::Counter k) { return s.counters[static_cast<size_t>(k)]; };
+  softarm::ContactReading r;
+  r.force = {1.0, 0.0};
+  r.utime = loop.now() + 1000000000;
+  EXPECT_FALSE(loop.controller.ingestContact(r, loop.now()));
+  r.utime = loop.now() - 200000;
+  EXPECT_FALSE(loop.controller.ingestContact(r, loop.now()));
+  r.utime = loop.now();
+  EXPECT_TRUE(loop.controller.ingestContact(r, loop.now()));  // not locked out
+  EXPECT_EQ(count(softarm::Counter::kContactFuture), 1u);
+  EXPECT_EQ(count(softarm::Counter::kContactTooOld), 1u);
+  EXPECT_EQ(count(softarm::Counter::kContactAccepted), 1u);
+
+  softarm::Task hold;
+  hold.mode = TaskMode::kHold;
+  hold.utime = loop.now() + 1000000000;
+  EXPECT_NE(loop.controller.submitTask(hold, loop.now()), nullptr);
+  EXPECT_EQ(count(softarm::Counter::kTaskFuture), 1u);
+  hold.utime = loop.now() - 2000000;
+  EXPECT_NE(loop.controller.submitTask(hold, loop.now()), nullptr);
+  EXPECT_EQ(count(softarm::Counter::kTaskTooOld), 1u);
+  EXPECT_EQ(loop.controller.state(), ControllerState::kIdle);
+  hold.utime = loop.now();
+  EXPECT_EQ(loop.controller.submitTask(hold, loop.now()), nullptr);  // not locked out
+  EXPECT_EQ(loop.controller.state(), ControllerState::kHolding);
+  softarm::Task idle;
+  idle.utime = loop.now() - 1;  // before the last accepted task
+  EXPECT_NE(loop.controller.submitTask(idle, loop.now()), nullptr);
+  EXPECT_EQ(count(softarm::Counter::kTaskTimeBackwards), 1u);
+  const auto& task = s.inputs[static_cast<size_t>(softarm::Input::kTask)];
+  EXPECT_STREQ(task.last_rejection, "task: stamped before the last accepted task");
+  // The contact channel kept its own last rejection.
+  EXPECT_STREQ(s.inputs[static_cast<size_t>(softarm::Input::kContact)].last_rejection,
+               "contact: reading older than contact_timeout");
+}
+
+TEST(ControllerConfig, MaxClockSkewMustBeBelowHalfTheMocapTimeout) {
+  const std::string dir = ::testing::TempDir();
+  std::string text = readFile(kConfig);
+  const std::string key = "max_clock_skew: 0.01";
+  ASSERT_NE(text.find(key), std::string::npos);
+  text.replace(text.find(key), key.size(), "max_clock_skew: 0.03");
+  const std::string robot = std::string(kConfig).substr(0, std::string(kConfig).rfind('/')) + "/robot.yaml";
+  text.replace(text.find("robot_file: robot.yaml"), 22, "robot_file: " + robot);
+  const std::string path = dir + "/skew.yaml";
+  std::ofstream(path) << text;
+  EXPECT_EQ(softarm::testing::configErrorKey([&] { softarm::loadControllerConfig(path); }),
+            "controller.safety.max_clock_skew");
 }
 
 TEST(ControllerTick, AllocatesNothingAfterStartUp) {

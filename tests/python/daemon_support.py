@@ -85,6 +85,7 @@ def task(mode: int, utime: int = 0, **fields) -> task_command_t:
     """A task_command_t with every field set (empty arrays, zeros) and `fields` applied."""
     t = blank_task(mode)
     t.utime = utime
+    t.id = utime
     for k, v in fields.items():
         setattr(t, k, v)
     if "q_constant" in fields and "num_segments" not in fields:
@@ -137,10 +138,12 @@ def contact_reading(utime: int, force=(0.0, 0.0), in_contact=False) -> contact_s
     return c
 
 
-def clock(seq: int, utime: int) -> sim_clock_t:
+def clock(seq: int, utime: int, tasks: Sequence[task_command_t] = ()) -> sim_clock_t:
     c = sim_clock_t()
     c.seq = seq
     c.utime = utime
+    c.tasks = list(tasks)
+    c.num_tasks = len(c.tasks)
     return c
 
 
@@ -227,6 +230,7 @@ class Session:
                      extra_args: Sequence[str] = (), extra_env: Optional[Dict[str, str]] = None,
                      wait_ready: bool = False):
         argv = [controller_binary(), "--config", str(config), "--clock", clock_mode, *extra_args]
+        self.clock_mode = clock_mode
         proc = self.procs.start("daemon", argv, extra_env=extra_env)
         # The daemon subscribes right after start-up; a sim-mode daemon has no
         # status before its first clock, so readiness is "alive for a moment".
@@ -243,6 +247,15 @@ class Session:
         if fifo_priority is not None and fifo_permitted():
             argv = ["chrt", "-f", str(fifo_priority), *argv]
         return self.procs.start("plant", argv)
+
+    def now_utime(self) -> int:
+        """The daemon's clock as a sender stamps a task with (SPEC 3 "Time"): the
+        realtime clock in wall mode; in sim mode the newest status's time (the
+        daemon judges a task against the tick that takes it, a little later)."""
+        if getattr(self, "clock_mode", "sim") == "wall":
+            return int(time.time() * 1e6)
+        self.bus.drain()
+        return self.statuses[-1].utime if self.statuses else 0
 
     def daemon_alive(self) -> bool:
         return self.procs.procs["daemon"].poll() is None
@@ -329,3 +342,10 @@ class ClockDriver:
             if len(self.session.statuses) > start:
                 return self.session.statuses[-1]
         raise AssertionError(f"no status in {max_ticks} ticks\n{self.session.procs.describe()}")
+
+
+def session_fixture(netns, tmp_path):
+    """The body of the daemon tests' `session` fixture: a Session, closed after."""
+    s = Session(tmp_path)
+    yield s
+    s.close()

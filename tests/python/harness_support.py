@@ -7,6 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+import yaml
 
 from softarm import paths
 
@@ -15,10 +16,21 @@ SCENARIOS = REPO / "config" / "scenarios"
 
 
 def require_binaries() -> None:
-    """Skip the test unless softarm-plant, softarm-controller and lcm-logger are there."""
+    """Skip the test unless softarm-plant, softarm-controller, softarm-recorder and lcm-logger are there."""
     try:
-        paths.binary("softarm-plant")
-        paths.binary("softarm-controller")
+        for name in paths.BINARIES:
+            paths.binary(name)
         paths.system_program("lcm-logger", "liblcm-bin")
     except paths.MissingBinary as e:
         pytest.skip(str(e))
+
+
+def scenario_copy(tmp_path: Path, name: str, edit, suffix: str = "edited") -> Path:
+    """A copy of a shipped scenario (config paths made absolute), changed by edit(doc)."""
+    doc = yaml.safe_load((SCENARIOS / f"{name}.yaml").read_text())
+    doc["controller"] = str(REPO / "config" / "controller.yaml")
+    doc["plant"] = str(REPO / "config" / "plant.yaml")
+    edit(doc)
+    path = tmp_path / f"{name}-{suffix}.yaml"
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return path

@@ -65,7 +65,7 @@ def predicted_offset_free_curvature(q_ref: float) -> np.ndarray:
 
 def run_curvature(session, use_integral: bool):
     truth = start_lockstep(session)
-    session.send(TASK, constant_curvature([TARGET] * N, use_integral, utime=1))
+    session.send(TASK, constant_curvature([TARGET] * N, use_integral, utime=session.now_utime()))
     status = session.wait_status(lambda s: s.state == S.STATE_TRACKING, 5.0, "TRACKING")
     t0 = status.utime
     session.wait(lambda: truth and truth[-1].utime >= t0 + SETTLE_S * 1e6, 90.0,
@@ -122,7 +122,7 @@ def test_impedance_surface_following_arrives(session, tmp_path):
         "the plant's obstacle is the controller's circle"
 
     truth = start_lockstep(session, controller, PLANT_CONFIG)
-    session.send(TASK, task(T.MODE_IMPEDANCE, utime=1))  # default surface and targets
+    session.send(TASK, task(T.MODE_IMPEDANCE, utime=session.now_utime()))  # default surface and targets
     started = session.wait_status(lambda s: s.state == S.STATE_APPROACHING, 5.0, "APPROACHING")
     arrived = session.wait_status(lambda s: s.state == S.STATE_ARRIVED, 60.0, "ARRIVED")
     session.wait(lambda: truth and truth[-1].utime >= arrived.utime + 1_000_000, 30.0,

@@ -70,9 +70,12 @@ def test_stale_mocap_faults_vents_and_recovers_automatically(session):
     previous = driver.by_seq[fault.seq - 1]
     frame = fault.mocap_utime  # the last frame the estimate used
     assert frame == previous.mocap_utime > 0
-    # FAULT on the first tick past the timeout: within mocap_timeout + one period.
+    # FAULT on the first tick past the timeout, measured from the receipt of
+    # that frame (the first tick whose command it is behind): within
+    # mocap_timeout + one period (SPEC 3 "Time": no stamp can stretch it).
+    receipt = min(c.utime for c in driver.by_seq.values() if c.mocap_utime == frame)
     assert previous.mode == V.MODE_CONTROL
-    assert previous.utime - frame <= TIMEOUT_US < fault.utime - frame <= TIMEOUT_US + PERIOD_US
+    assert previous.utime - receipt <= TIMEOUT_US < fault.utime - receipt <= TIMEOUT_US + PERIOD_US
     # The safe action (vent): p_bias on every chamber, on every tick from then on.
     for c in commands[commands.index(fault):]:
         assert c.mode == V.MODE_VENT and list(c.pressures) == [P_BIAS] * (2 * N), (c.seq, c.mode, c.pressures)
@@ -169,11 +172,11 @@ def injections():
     def curvature(q=(0.05,) * N, utime=1000):
         return constant_curvature(list(q), True, utime=utime).encode()
 
-    # Offsets in an encoded task_command_t: fingerprint 8, utime 8, mode 1, reference 1,
-    # num_segments at 18; the surface's int32 length after q_constant, the cosine's three
+    # Offsets in an encoded task_command_t: fingerprint 8, utime 8, id 8, mode 1, reference 1,
+    # num_segments at 26; the surface's int32 length after q_constant, the cosine's three
     # doubles, num_samples (0) and use_integral.
-    num_segments_at = 18
-    string_at = 22 + 8 * N + 24 + 4 + 1
+    num_segments_at = 26
+    string_at = 30 + 8 * N + 24 + 4 + 1
     sampled = task(T.MODE_CURVATURE, 1000, reference=T.REFERENCE_SAMPLED, q_constant=[0.0] * N, num_samples=2,
                    sample_times=[1.0, 0.5], sample_values=[[0.1] * N, [0.2] * N]).encode()
     return [
@@ -188,8 +191,14 @@ def injections():
         ("mocap bodies missing", MOCAP, lambda now, seq: frame(now, edit=drop_bodies), "mocap.missing_body"),
         ("mocap NaN", MOCAP, lambda now, seq: frame(now, edit=nan_position), "mocap.non_finite"),
         ("mocap untracked", MOCAP, lambda now, seq: frame(now, edit=untrack), "mocap.untracked_body"),
-        # 40 ms before now: older than the regular frame accepted a few ticks ago.
+        # 40 ms before now: within mocap_timeout, but older than the regular frame
+        # accepted a few ticks ago.
         ("mocap back in time", MOCAP, lambda now, seq: frame(now - 40_000), "mocap.time_backwards"),
+        # The daemon's clock judges every stamp (SPEC 3 "Time").
+        ("mocap from the future", MOCAP, lambda now, seq: frame(now + 20_000), "mocap.future"),
+        ("mocap far in the future", MOCAP, lambda now, seq: frame(now + 10**12), "mocap.future"),
+        ("mocap older than its timeout", MOCAP, lambda now, seq: frame(now - TIMEOUT_US - 1000),
+         "mocap.too_old"),
         ("contact garbage", CONTACT, lambda now, seq: garbage(rng, 33), "contact.bad_fingerprint"),
         ("contact truncated", CONTACT, lambda now, seq: contact_reading(now).encode()[:-1], "contact.truncated"),
         ("contact trailing bytes", CONTACT, lambda now, seq: contact_reading(now).encode() + b"\x01",
@@ -198,8 +207,12 @@ def injections():
          "contact.non_finite"),
         ("contact accepted", CONTACT, lambda now, seq: contact_reading(now, (0.01, 0.0)).encode(),
          "contact.accepted"),
-        ("contact back in time", CONTACT, lambda now, seq: contact_reading(now - 100_000).encode(),
+        ("contact back in time", CONTACT, lambda now, seq: contact_reading(now - 50_000).encode(),
          "contact.time_backwards"),
+        ("contact from the future", CONTACT, lambda now, seq: contact_reading(now + 20_000).encode(),
+         "contact.future"),
+        ("contact older than its timeout", CONTACT, lambda now, seq: contact_reading(now - 200_000).encode(),
+         "contact.too_old"),
         ("task garbage", TASK, lambda now, seq: garbage(rng, 200), "task.bad_fingerprint"),
         ("task truncated", TASK, lambda now, seq: curvature()[:-7], "task.truncated"),
         ("task trailing bytes", TASK, lambda now, seq: curvature() + b"\0", "task.trailing_bytes"),
@@ -221,14 +234,20 @@ def injections():
         ("task sample times not increasing", TASK, lambda now, seq: sampled, "task.invalid"),
         ("task beyond the curvature limit", TASK, lambda now, seq: curvature((4.0,) * N), "task.rejected"),
         ("task back in time", TASK, lambda now, seq: curvature(utime=10), "task.time_backwards"),
+        ("task from the future", TASK, lambda now, seq: curvature(utime=now + 20_000), "task.future"),
+        ("task older than its timeout", TASK, lambda now, seq: curvature(utime=now - 2_000_000), "task.too_old"),
         ("sim clock garbage", SIM_CLOCK, lambda now, seq: garbage(rng, 24), "sim_clock.bad_fingerprint"),
         ("sim clock truncated", SIM_CLOCK, lambda now, seq: clock(seq, now).encode()[:-4], "sim_clock.truncated"),
         ("sim clock trailing bytes", SIM_CLOCK, lambda now, seq: clock(seq, now).encode() + b"\0",
          "sim_clock.trailing_bytes"),
         ("sim clock stale seq", SIM_CLOCK, lambda now, seq: clock(seq - 10, now - 10_000).encode(),
          "sim_clock.stale"),
-        ("sim clock back in time", SIM_CLOCK, lambda now, seq: clock(seq, now - 5000).encode(),
-         "sim_clock.time_backwards"),
+        ("sim clock off its period", SIM_CLOCK, lambda now, seq: clock(seq, now - 5000).encode(),
+         "sim_clock.period_mismatch"),
+        ("sim clock skipped ahead", SIM_CLOCK, lambda now, seq: clock(seq + 5, now + 5 * PERIOD_US).encode(),
+         "sim_clock.skipped_ahead"),
+        ("sim clock far in the future", SIM_CLOCK, lambda now, seq: clock(seq + 10**9, 10**15).encode(),
+         "sim_clock.skipped_ahead"),
         ("sim clock repeated", SIM_CLOCK, lambda now, seq: clock(seq - 1, now - PERIOD_US).encode(),
          "sim_clock.repeated"),
     ]
@@ -251,6 +270,7 @@ def test_bad_input_on_every_channel_is_rejected_and_counted(session):
         # Into a tick without a regular frame, so the newest-frame rule does not interfere.
         while (driver.utime // PERIOD_US) % 4 == 0:
             driver.run(1, mocap_q=Q0)
+        at = driver.utime
         driver.step(before=[(channel, make(driver.utime, driver.seq))])
         status = driver.fresh_status(mocap_q=Q0)
         now = counters(status)
@@ -258,8 +278,13 @@ def test_bad_input_on_every_channel_is_rejected_and_counted(session):
         if expected in NORMAL:
             assert now[expected] == seen[expected] + 1, (name, now[expected], seen[expected])
         assert changed == ({} if expected in NORMAL else {expected: 1}), name
-        if expected not in NORMAL:
+        if expected not in NORMAL and expected != "sim_clock.repeated":  # a re-send is answered, not rejected
             assert status.last_rejection, name
+            # Its own channel's report holds it, at the time of its tick (a wire
+            # rejection, before the tick's clock is handled: the tick before).
+            report = {c.name: c for c in status.channels}[expected.split(".")[0]]
+            assert report.last_rejection, name
+            assert at - PERIOD_US <= report.last_rejection_utime <= at, (name, report.last_rejection_utime, at)
         assert status.state == S.STATE_TRACKING and status.fault_reason == "", (name, status.fault_reason)
         seen = now
     assert names == {MOCAP, CONTACT, TASK, SIM_CLOCK}

@@ -128,7 +128,7 @@ def test_wall_clock_plant_killed_then_restarted(session):
     session.start_daemon(clock_mode="wall", extra_args=WALL_DAEMON_ARGS)
     session.start_plant(clock_mode="wall", fifo_priority=WALL_PLANT_PRIORITY)
     session.wait_status(lambda s: s.mocap_age < 0.05, 10.0, "mocap from the wall-clock plant")
-    session.send(TASK, constant_curvature([-0.1] * N, True, utime=1))
+    session.send(TASK, constant_curvature([-0.1] * N, True, utime=session.now_utime()))
     tracking = session.wait_status(lambda s: s.state == S.STATE_TRACKING, 5.0, "TRACKING")
     session.wait_status(lambda s: s.utime >= tracking.utime + 1_000_000, 5.0, "a second of tracking")
 
@@ -142,11 +142,12 @@ def test_wall_clock_plant_killed_then_restarted(session):
     previous = by_seq[fault.seq - 1]
     frame = fault.mocap_utime
     assert previous.mode == V.MODE_CONTROL and previous.mocap_utime == frame
-    # The first tick past the timeout faults; without a skipped deadline in
-    # between that is within mocap_timeout + one period.
-    assert previous.utime - frame <= TIMEOUT_US < fault.utime - frame
-    if fault.utime - previous.utime == PERIOD_US:
-        assert fault.utime - frame <= TIMEOUT_US + PERIOD_US
+    # The first tick past the timeout faults, the timeout measured from the
+    # receipt of the last frame (the first tick whose command it is behind;
+    # commands carry their tick's realtime).
+    receipt = min(c.utime for c in session.commands if c.mocap_utime == frame)
+    assert previous.utime - receipt <= TIMEOUT_US < fault.utime - receipt
+    assert fault.seq - previous.seq == 1
     assert list(fault.pressures) == [P_BIAS] * (2 * N)
     status = session.wait_status(lambda s: s.state == S.STATE_FAULT, 2.0, "FAULT in status")
     assert status.fault_reason == "stale mocap"
@@ -173,7 +174,7 @@ def test_wall_clock_status_fields_and_timing(session, tmp_path):
     session.start_daemon(config=relaxed, clock_mode="wall", extra_args=WALL_DAEMON_ARGS)
     session.start_plant(clock_mode="wall", fifo_priority=WALL_PLANT_PRIORITY)
     session.wait_status(lambda s: s.mocap_age < 0.05, 10.0, "mocap")
-    session.send(TASK, constant_curvature([-0.1] * N, True, utime=1))
+    session.send(TASK, constant_curvature([-0.1] * N, True, utime=session.now_utime()))
     start = session.wait_status(lambda s: s.state == S.STATE_TRACKING, 5.0, "TRACKING")
     end = session.wait_status(lambda s: s.utime >= start.utime + 2_000_000, 10.0, "two seconds")
 
@@ -219,7 +220,7 @@ def test_steady_state_loop_does_not_allocate(session, clock_mode):
     session.start_plant(clock_mode=clock_mode)
     first = session.wait_status(lambda s: s.mocap_age < 0.05, 20.0, "mocap")
     assert "loop.heap_allocations" in counters(first), "the daemon did not find the preload's counter"
-    session.send(TASK, constant_curvature([-0.1] * N, True, utime=1))
+    session.send(TASK, constant_curvature([-0.1] * N, True, utime=session.now_utime()))
     start = session.wait_status(lambda s: s.state == S.STATE_TRACKING, 5.0, "TRACKING")
     # Warm: every channel seen, the law, the filter, status publishing all running.
     warm = session.wait_status(lambda s: s.utime >= start.utime + 500_000, 10.0, "warm-up")
@@ -231,7 +232,7 @@ def test_steady_state_loop_does_not_allocate(session, clock_mode):
     session.send(MOCAP, mocap_frame(0, [0.0] * N).encode()[:-3])
     session.send(TASK, b"garbage")
     mid = session.wait_status(lambda s: s.utime >= warm.utime + 1_000_000, 10.0, "a second")
-    session.send(TASK, constant_curvature([-0.15] * N, True, utime=2))
+    session.send(TASK, constant_curvature([-0.15] * N, True, utime=session.now_utime()))
     end = session.wait_status(lambda s: s.utime >= mid.utime + 1_000_000 and s.tick > mid.tick, 10.0,
                               "another second")
     k1 = counters(end)

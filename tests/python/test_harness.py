@@ -30,18 +30,10 @@ from softarm.netns import network
 from softarm.processes import Supervisor, still_running
 from softarm.scenario import ScenarioError, load_scenario
 
-from harness_support import REPO, SCENARIOS, require_binaries
+from harness_support import REPO, SCENARIOS, require_binaries, scenario_copy
 
 
-def _scenario_copy(tmp_path: Path, name: str, edit) -> Path:
-    """A copy of a shipped scenario (config paths made absolute), changed by edit(doc)."""
-    doc = yaml.safe_load((SCENARIOS / f"{name}.yaml").read_text())
-    doc["controller"] = str(REPO / "config" / "controller.yaml")
-    doc["plant"] = str(REPO / "config" / "plant.yaml")
-    edit(doc)
-    path = tmp_path / f"{name}-edited.yaml"
-    path.write_text(yaml.safe_dump(doc, sort_keys=False))
-    return path
+_scenario_copy = scenario_copy
 
 
 def _short(doc, duration=2.0):

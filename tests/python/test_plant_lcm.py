@@ -144,8 +144,10 @@ CONTROLLER = textwrap.dedent(r"""
 """)
 
 
-def run_scenario(tmp, plant_args, controller=None, timeout=60):
+def run_scenario(tmp, plant_args, controller=None, timeout=60, recorder=None):
     """Logger, optional controller, then the plant, in one private namespace.
+    recorder: the softarm-recorder binary, in the lockstep (--ack; give the
+    plant --recorder), instead of Debian's lcm-logger outside it.
 
     Returns (plant return code, plant stderr, wall seconds the plant ran)."""
     tmp.mkdir(parents=True, exist_ok=True)
@@ -157,13 +159,15 @@ def run_scenario(tmp, plant_args, controller=None, timeout=60):
         ctl = (f"{sys.executable} {tmp}/controller.py '{URL}' {tmp}/controller.json {tmp}/ready "
                f"{N} {chambers} {stop_after} {mode} 2>{tmp}/controller.err & CTL=$!\n"
                f"for i in $(seq 200); do [ -f {tmp}/ready ] && break; sleep 0.05; done\n")
+    logger = (f"{recorder} --ack --lcm-url='{URL}' --output {tmp}/logger.lcmlog" if recorder is not None
+              else f"$RT lcm-logger -q --lcm-url='{URL}' {tmp}/logger.lcmlog")
     script = textwrap.dedent(f"""\
         ip link set lo up && ip route add 224.0.0.0/4 dev lo || exit 90
         # lcm-logger keeps a short per-subscription queue and drops when it
         # lags the as-fast-as-possible lockstep; real-time priority keeps it
         # ahead on a loaded machine (root here; plain priority otherwise).
         RT=""; chrt -f 20 true 2>/dev/null && RT="chrt -f 20"
-        $RT lcm-logger -q --lcm-url='{URL}' {tmp}/logger.lcmlog >{tmp}/logger.out 2>&1 & LOGGER=$!
+        {logger} >{tmp}/logger.out 2>&1 & LOGGER=$!
         for i in $(seq 200); do [ -f {tmp}/logger.lcmlog ] && break; sleep 0.05; done
         sleep 0.3
         {ctl}
@@ -189,18 +193,22 @@ def run_scenario(tmp, plant_args, controller=None, timeout=60):
 
 
 def read_log(path):
-    """Events of a log, without LCM's own LCM_SELF_TEST messages (udpm start-up)."""
+    """Events of a log, without LCM's own LCM_SELF_TEST messages (udpm start-up) and
+    the recorder's acknowledgements."""
     return [(e.channel, e.data, e.timestamp) for e in lcm.EventLog(str(path), "r")
-            if e.channel != "LCM_SELF_TEST"]
+            if e.channel not in ("LCM_SELF_TEST", "SOFTARM_RECORDER_ACK")]
 
 
 def lockstep(tmp, plant_binary, seed, duration=0.5):
+    """A lockstep run with softarm-recorder in it: its log of the bus is complete
+    (lcm-logger, outside the lockstep, drops what it lags behind on)."""
     tmp.mkdir(parents=True, exist_ok=True)
     config = write_config(tmp / "plant.yaml")
+    recorder = plant_binary.parent / "softarm-recorder"
     rc, err, _ = run_scenario(tmp, [plant_binary, "--config", config, "--clock", "sim",
                                     "--lcm-url", f"'{URL}'", "--duration", duration, "--seed", seed,
-                                    "--log", tmp / "plant.lcmlog", "--csv", tmp / "plant.csv"],
-                              controller=(2 * N, -1, "sim"))
+                                    "--log", tmp / "plant.lcmlog", "--csv", tmp / "plant.csv", "--recorder"],
+                              controller=(2 * N, -1, "sim"), recorder=recorder)
     assert rc == 0, err
     return tmp
 
@@ -232,21 +240,30 @@ def test_lockstep_protocol_over_real_lcm(tmp_path, plant_binary, netns):
     # The loop was closed through the plant: the arm bent and touched the wall.
     assert states[-1].q[0] > 0.1
     assert any(s.in_contact for s in states) and any(c.in_contact for c in contacts)
-    # Order: the sensor data due at t_k precede SIM_CLOCK k, whose answer follows it.
+    # Order: the sensor data due at t_k precede SIM_CLOCK k (one sender, one
+    # socket: the recorder hears them in that order). The answer follows the
+    # clock in the plant's own log (it logs each command it applies); on the bus
+    # two senders' messages may interleave either way at a receiver.
     position = {}
     for i, (channel, data, _) in enumerate(log):
         if channel == "SOFTARM_SIM_CLOCK":
             position.setdefault(("clock", sim_clock_t.decode(data).seq), i)
         elif channel == "SOFTARM_PLANT_STATE":
             position[("state", plant_state_t.decode(data).seq)] = i
-        elif channel == "SOFTARM_VALVE_CMD":
-            position.setdefault(("cmd", valve_command_t.decode(data).seq), i)
     for k in range(ticks):
-        assert position[("state", k)] < position[("clock", k)] < position[("cmd", k)]
+        assert position[("state", k)] < position[("clock", k)]
+    own_order = {}
+    for i, (channel, data, _) in enumerate(read_log(run / "plant.lcmlog")):
+        if channel == "SOFTARM_SIM_CLOCK":
+            own_order.setdefault(("clock", sim_clock_t.decode(data).seq), i)
+        elif channel == "SOFTARM_VALVE_CMD":
+            own_order.setdefault(("cmd", valve_command_t.decode(data).seq), i)
+    for k in range(ticks):
+        assert own_order[("clock", k)] < own_order[("cmd", k)]
     # What the logger recorded is what the plant logged itself, byte for byte.
-    own = [(c, d) for c, d, _ in read_log(run / "plant.lcmlog")]
-    heard = [(c, d) for c, d, _ in log]
-    assert dedupe_clocks(own) == dedupe_clocks(heard)
+    own = dedupe_clocks([(c, d) for c, d, _ in read_log(run / "plant.lcmlog")])
+    heard = dedupe_clocks([(c, d) for c, d, _ in log])
+    assert per_channel(own) == per_channel(heard)
     # The controller decoded every message the plant published.
     counts = json.loads((run / "controller.json").read_text())
     assert counts["SOFTARM_PLANT_STATE"] == ticks + 1
@@ -255,15 +272,25 @@ def test_lockstep_protocol_over_real_lcm(tmp_path, plant_binary, netns):
 
 
 def dedupe_clocks(events):
-    """Drops re-sent copies of a SIM_CLOCK (sent only while no reply had come)."""
+    """Drops re-sent copies of a SIM_CLOCK (sent only while no reply had come) and
+    the scripted controller's repeated answers to them."""
     out, seen = [], set()
     for channel, data in events:
-        if channel == "SOFTARM_SIM_CLOCK":
-            seq = sim_clock_t.decode(data).seq
-            if seq in seen:
+        if channel in ("SOFTARM_SIM_CLOCK", "SOFTARM_VALVE_CMD"):
+            key = (channel, (sim_clock_t if channel == "SOFTARM_SIM_CLOCK" else valve_command_t).decode(data).seq)
+            if key in seen:
                 continue
-            seen.add(seq)
+            seen.add(key)
         out.append((channel, data))
+    return out
+
+
+def per_channel(events):
+    """Each channel's payloads in order (what one sender sent is in order at a
+    receiver; how two senders interleave is not determined)."""
+    out = {}
+    for channel, data in events:
+        out.setdefault(channel, []).append(data)
     return out
 
 
@@ -275,7 +302,7 @@ def test_lockstep_runs_are_bit_identical(tmp_path, plant_binary, netns):
     assert (a / "plant.lcmlog").read_bytes() == (b / "plant.lcmlog").read_bytes()
     heard_a = dedupe_clocks([(ch, d) for ch, d, _ in read_log(a / "logger.lcmlog")])
     heard_b = dedupe_clocks([(ch, d) for ch, d, _ in read_log(b / "logger.lcmlog")])
-    assert heard_a == heard_b
+    assert per_channel(heard_a) == per_channel(heard_b)
     # Another seed: other sensor noise, hence (closed loop) another trajectory.
     assert (a / "plant.csv").read_bytes() != (c / "plant.csv").read_bytes()
 

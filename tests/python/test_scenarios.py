@@ -1,7 +1,7 @@
 """The HIL-substitute suite: each scenario of config/scenarios/ through the harness.
 
 softarm-plant and the real softarm-controller in sim clock (lockstep) with
-lcm-logger, in a private network namespace where one can be made, exactly as
+softarm-recorder (in the lockstep too), in a private network namespace where one can be made, exactly as
 `softarm run` / `softarm demo` run them. Each scenario must meet its
 acceptance, and the figures the harness reports are recomputed here from the
 raw .lcmlog (read with the PyPI lcm runtime's EventLog, decoded with the
@@ -25,6 +25,7 @@ from softarm.controller_status_t import controller_status_t
 from softarm.harness import Harness
 from softarm.plant_state_t import plant_state_t
 from softarm.processes import still_running
+from softarm.sim_clock_t import sim_clock_t
 from softarm.task_command_t import task_command_t
 from softarm.valve_command_t import valve_command_t
 
@@ -82,6 +83,17 @@ def raw_transitions(path: Path):
             for t in controller_status_t.decode(data).transitions:
                 seen[(t.utime, t.from_state, t.to_state, t.reason)] = t
     return [seen[k] for k in sorted(seen)]
+
+
+def clock_tasks(path: Path):
+    """The tasks of a sim run: they ride in the SOFTARM_SIM_CLOCK of their tick (once per seq)."""
+    seen = set()
+    for channel, data in raw_events(path):
+        if channel == "SOFTARM_SIM_CLOCK":
+            c = sim_clock_t.decode(data)
+            if c.seq not in seen:
+                seen.add(c.seq)
+                yield from c.tasks
 
 
 def first_transition(path: Path, reason: str):
@@ -181,7 +193,7 @@ def test_surface_metrics_recomputed_from_the_raw_log(surface, run):
     assert penetration <= 0.005
 
     # The final tangential error, from the geometry written out here.
-    task = next(task_command_t.decode(d) for c, d in raw_events(r.log) if c == "SOFTARM_TASK")
+    task = next(t for t in clock_tasks(r.log))
     spec = surfaces[run]
     tip = np.array(truth[-1].tip[:2])
     if spec["type"] == "circle":
@@ -225,8 +237,9 @@ def test_identification_pulses_reach_the_valves_and_move_each_segment(identifica
     n = diff.shape[1]
     for i in range(n):
         on = (modes == valve_command_t.MODE_PRESSURE) & (np.abs(diff[:, i]) > 1e-9)
-        # Only this segment is pulsed meanwhile, by ±40 kPa.
-        assert on.sum() > 1900, f"segment {i + 1}: two 1 s pulses at 1 kHz"
+        # Only this segment is pulsed meanwhile, by ±40 kPa: the tasks act at
+        # their ticks (they ride in the lockstep's clock), so exactly 2 × 1000 ticks.
+        assert on.sum() == 2000, f"segment {i + 1}: two 1 s pulses at 1 kHz: {on.sum()} ticks"
         assert np.all(np.abs(diff[on][:, [j for j in range(n) if j != i]]) < 1e-9)
         np.testing.assert_allclose(np.abs(diff[on, i]), 40.0)
         # At the end of each pulse the segment is at the static response of the
@@ -243,7 +256,8 @@ def test_identification_pulses_reach_the_valves_and_move_each_segment(identifica
             assert settled == pytest.approx(expected, rel=0.3 if i == 0 else 0.1), (i, dp, settled, expected)
     # The excitation log is what `softarm identify` reads: the standard channels.
     channels = {c for c, _ in events}
-    assert {"SOFTARM_VALVE_CMD", "SOFTARM_MOCAP", "SOFTARM_PLANT_STATE", "SOFTARM_TASK"} <= channels
+    assert {"SOFTARM_VALVE_CMD", "SOFTARM_MOCAP", "SOFTARM_PLANT_STATE", "SOFTARM_SIM_CLOCK"} <= channels
+    assert len(list(clock_tasks(r.log))) == len([t for t in result.runs["pulses"].analysis.log.tasks])
     assert (r.directory / "identification.png").is_file()
 
 
@@ -256,12 +270,14 @@ def test_the_logs_hold_every_plant_period(curvature, surface, identification):
             applied = {valve_command_t.decode(d).seq for c, d in raw_events(plant_log(r.log))
                        if c == "SOFTARM_VALVE_CMD"}
             assert applied == set(expected[:-1])
-            # lcm-logger's log of the whole bus (SCHED_FIFO, on a memory file)
-            # keeps (nearly) everything, and the harness reports what it lacks.
-            heard = {plant_state_t.decode(d).seq for c, d in raw_events(r.log) if c == "SOFTARM_PLANT_STATE"}
-            assert len(heard) >= 0.95 * len(expected), (r.log, len(heard))
-            assert r.metrics["missing_plant_states"] == len(expected) - len(heard)
+            # The recorder's log of the whole bus is complete: the recorder is
+            # in the lockstep (the plant waits for its ack of every clock).
+            heard = [plant_state_t.decode(d).seq for c, d in raw_events(r.log) if c == "SOFTARM_PLANT_STATE"]
+            assert heard == expected, (r.log, len(heard))
+            assert r.metrics["missing_plant_states"] == 0
+            commands = {valve_command_t.decode(d).seq for c, d in raw_events(r.log) if c == "SOFTARM_VALVE_CMD"}
+            assert applied <= commands
             channels = {c for c, _ in raw_events(r.log)}
-            assert {"SOFTARM_STATUS", "SOFTARM_TASK", "SOFTARM_MOCAP", "SOFTARM_CONTACT", "SOFTARM_SIM_CLOCK",
-                    "SOFTARM_VALVE_CMD", "SOFTARM_PLANT_STATE"} <= channels
+            assert {"SOFTARM_STATUS", "SOFTARM_MOCAP", "SOFTARM_CONTACT", "SOFTARM_SIM_CLOCK",
+                    "SOFTARM_VALVE_CMD", "SOFTARM_PLANT_STATE", "SOFTARM_RECORDER_ACK"} <= channels
             assert os.path.getsize(r.log) > 1_000_000

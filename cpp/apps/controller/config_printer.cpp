@@ -138,6 +138,8 @@ std::string effectiveConfigYaml(const DaemonConfig& config) {
   out << "  safety:\n"
       << "    mocap_timeout: " << number(s.mocap_timeout) << "\n"
       << "    contact_timeout: " << number(s.contact_timeout) << "\n"
+      << "    max_clock_skew: " << number(s.max_clock_skew) << "\n"
+      << "    task_timeout: " << number(s.task_timeout) << "\n"
       << "    action: " << (s.action == SafeAction::kHold ? "hold" : "vent") << "\n"
       << "    recovery: " << (s.recovery == FaultRecovery::kAutomatic ? "automatic" : "reset") << "\n";
 

@@ -6,7 +6,10 @@
 #include <time.h>
 
 #include <cerrno>
+#include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <utility>
 
 namespace softarm::daemon {
 namespace {
@@ -18,18 +21,12 @@ timespec toTimespec(int64_t ns) {
   return timespec{static_cast<time_t>(ns / 1000000000), static_cast<long>(ns % 1000000000)};
 }
 
-// The Controller's rejections (inputs it refused and tasks), whose last reason
-// it keeps in status().last_rejection.
-uint64_t controllerRejections(const ControllerStatus& s) {
-  uint64_t total = 0;
-  for (Counter c : {Counter::kMocapUntrackedBody, Counter::kMocapNonFinite,
-                    Counter::kMocapNonUnitQuaternion, Counter::kMocapTimeBackwards,
-                    Counter::kMocapMissingBody, Counter::kContactNonFinite,
-                    Counter::kContactTimeBackwards, Counter::kTaskRejected}) {
-    total += s.counters[static_cast<size_t>(c)];
-  }
-  return total;
-}
+// The Controller's input channels in the daemon's numbering.
+constexpr std::pair<Input, InputChannel> kControllerInputs[] = {
+    {Input::kMocap, InputChannel::kMocap},
+    {Input::kContact, InputChannel::kContact},
+    {Input::kTask, InputChannel::kTask},
+};
 
 }  // namespace
 
@@ -42,7 +39,7 @@ ControlLoop::ControlLoop(const DaemonConfig& config, ClockMode clock, LcmBus& bu
       n_(controller_.model().n()),
       channels_(config.lcm.channel_prefix),
       table_(probe_.available()),
-      inputs_(bus.get(), channels_, clock == ClockMode::kSim, counters_),
+      inputs_(bus.get(), channels_, clock == ClockMode::kSim, counters_, &last_now_utime_),
       commands_(bus, channels_.valve_cmd, n_, config.controller.actuation.p_bias),
       status_(bus, channels_.status, n_, table_),
       period_ns_(std::llround(1e9 / config.controller.rate)),
@@ -52,6 +49,7 @@ ControlLoop::ControlLoop(const DaemonConfig& config, ClockMode clock, LcmBus& bu
   // common tasks do not grow them (tasks may allocate, this only makes it rarer).
   task_message_.q_constant.reserve(static_cast<size_t>(n_));
   task_message_.pressures.reserve(static_cast<size_t>(2 * n_));
+  task_refused_reason_.reserve(DaemonCounters::kMaxRejectionText);
 }
 
 int64_t ControlLoop::wallUtime(int64_t monotonic_ns) const {
@@ -82,6 +80,10 @@ void ControlLoop::runWall(const volatile std::sig_atomic_t* stop) {
     bool hit_limit = false;
     if (bus_.drain(kMaxMessagesPerTick, &hit_limit) < 0) counters_.add(DaemonCounter::kLcmErrors);
     if (hit_limit) counters_.add(DaemonCounter::kLoopDrainLimit);
+    // The tick's time is its deadline on the realtime scale: commands carry
+    // it (utime steps show skipped deadlines), inputs are judged against it
+    // (a frame received after the deadline is a wake-up latency early, far
+    // inside max_clock_skew unless the tick itself is that late).
     tick(wallUtime(deadline), ++wall_seq_, wake);
     deadline += period_ns_;
     const int64_t done = monotonicNs();
@@ -101,11 +103,7 @@ void ControlLoop::runSim(const volatile std::sig_atomic_t* stop, const sigset_t&
     if (notifier_.watchdogIntervalNs() > 0) {
       wait = std::min(wait, std::max<int64_t>(0, next_watchdog_ns_ - monotonicNs()));
     }
-    if (inputs_.clockPending()) {
-      int64_t received = 0;
-      const softarm::sim_clock_t& clock = inputs_.takeClock(&received);
-      onClock(clock, received);
-    }
+    if (inputs_.clockPending()) onClock(inputs_.takeClock());
     pollfd p{bus_.fileno(), POLLIN, 0};
     const timespec ts = toTimespec(wait);
     const int ready = ppoll(&p, 1, &ts, &wait_mask);
@@ -118,30 +116,46 @@ void ControlLoop::runSim(const volatile std::sig_atomic_t* stop, const sigset_t&
   }
 }
 
-void ControlLoop::onClock(const softarm::sim_clock_t& clock, int64_t received_ns) {
-  if (last_seq_ >= 0) {
-    if (clock.seq == last_seq_) {
-      counters_.add(DaemonCounter::kSimClockRepeated);
-      if (!commands_.republishLast()) counters_.add(DaemonCounter::kLcmErrors);
-      return;
+// The lockstep's rules (SPEC 3 "Time", 4): a run starts at seq 0, utime 0;
+// then only seq + 1 at utime + one period is a tick. A repeated seq is
+// answered with the last command (the plant re-sends an unanswered clock); a
+// stale, skipped-ahead or off-period clock is rejected and moves nothing, so
+// no forged clock can desynchronise the lockstep: the real next clock is
+// still the one the daemon waits for.
+void ControlLoop::onClock(const InputChannels::ClockHeader& clock) {
+  const auto refuse = [&](DaemonCounter c, const char* why) {
+    counters_.reject(c, InputChannel::kSimClock, last_now_utime_, "sim_clock: rejected", why);
+  };
+  if (last_seq_ < 0) {
+    if (clock.seq != 0 || clock.utime != 0) {
+      return refuse(DaemonCounter::kSimClockNotStarted, "a run starts at seq 0, utime 0");
     }
-    if (clock.seq < last_seq_) {
-      counters_.reject(DaemonCounter::kSimClockStale, "sim_clock: seq older than the last tick");
-      return;
-    }
-    if (clock.utime <= last_clock_utime_) {
-      counters_.reject(DaemonCounter::kSimClockTimeBackwards, "sim_clock: utime not after the last tick");
-      return;
-    }
-    if (clock.seq != last_seq_ + 1) counters_.add(DaemonCounter::kSimClockGap);
-    if (clock.utime - last_clock_utime_ != period_us_) {
-      counters_.add(DaemonCounter::kSimClockPeriodMismatch);
-    }
+  } else if (clock.seq == last_seq_) {
+    counters_.add(DaemonCounter::kSimClockRepeated);
+    if (!commands_.republishLast()) counters_.add(DaemonCounter::kLcmErrors);
+    return;
+  } else if (clock.seq < last_seq_) {
+    return refuse(DaemonCounter::kSimClockStale, "seq older than the last tick");
+  } else if (clock.seq != last_seq_ + 1) {
+    return refuse(DaemonCounter::kSimClockSkippedAhead, "seq beyond the next tick");
+  } else if (clock.utime != last_clock_utime_ + period_us_) {
+    return refuse(DaemonCounter::kSimClockPeriodMismatch, "utime is not one controller period on");
   }
   counters_.add(DaemonCounter::kSimClockAccepted);
   last_seq_ = clock.seq;
   last_clock_utime_ = clock.utime;
-  tick(clock.utime, clock.seq, received_ns);
+  last_now_utime_ = clock.utime;
+  if (clock.num_tasks > 0) {
+    // The scenario's tasks of this tick, taken before it (SPEC 4).
+    const uint64_t before = probe_.count();
+    if (inputs_.decodeClock(clock_message_)) {
+      for (const softarm::task_command_t& t : clock_message_.tasks) handleTask(t, clock.utime);
+    } else {
+      refuse(DaemonCounter::kSimClockTruncated, "its tasks could not be decoded");
+    }
+    task_allocations_ += probe_.count() - before;
+  }
+  tick(clock.utime, clock.seq, clock.received_ns);
 }
 
 void ControlLoop::tick(int64_t now_utime, int64_t seq, int64_t start_ns) {
@@ -150,12 +164,15 @@ void ControlLoop::tick(int64_t now_utime, int64_t seq, int64_t start_ns) {
   last_now_utime_ = now_utime;
 
   const uint64_t before_tasks = probe_.count();
-  handleTasks(now_utime);
+  while (inputs_.takeTask(task_message_)) handleTask(task_message_, now_utime);
   task_allocations_ += probe_.count() - before_tasks;
 
-  const MocapFrame* mocap = inputs_.takeMocap();
-  const ContactReading* contact = inputs_.takeContact();
-  const ValveCommand& command = controller_.tick(now_utime, mocap, contact);
+  // Every input that arrived since the last tick, in order, judged at now.
+  while (const MocapFrame* frame = inputs_.takeMocap()) controller_.ingestMocap(*frame, now_utime);
+  while (const ContactReading* reading = inputs_.takeContact()) {
+    controller_.ingestContact(*reading, now_utime);
+  }
+  const ValveCommand& command = controller_.tick(now_utime, nullptr, nullptr);
   const int64_t mocap_utime = controller_.estimator().initialized() ? controller_.estimator().lastFrameUtime() : 0;
   if (!commands_.publish(command, seq, mocap_utime)) counters_.add(DaemonCounter::kLcmErrors);
   const int64_t end = monotonicNs();
@@ -171,35 +188,45 @@ void ControlLoop::tick(int64_t now_utime, int64_t seq, int64_t start_ns) {
   watchdog(end);
 }
 
-void ControlLoop::handleTasks(int64_t now_utime) {
-  while (inputs_.takeTask(task_message_)) {
-    if (task_message_.utime < last_task_utime_) {
-      counters_.reject(DaemonCounter::kTaskTimeBackwards, "task: utime before the last accepted task's");
-      continue;
-    }
-    if (!convertTask(task_message_, n_, request_, rejection_)) {
-      counters_.reject(rejection_.counter, rejection_.reason.c_str());
-      continue;
-    }
-    if (request_.reset_fault) {
-      if (const char* refused = controller_.resetFault(now_utime)) {
-        counters_.reject(DaemonCounter::kTaskResetFaultRefused, "task: RESET_FAULT refused", refused);
-        continue;
-      }
+// One task message: converted (sizes, values), judged and submitted by the
+// Controller (stamp, limits); its id is echoed as taken or refused.
+void ControlLoop::handleTask(const softarm::task_command_t& message, int64_t now_utime) {
+  const char* refused = nullptr;
+  if (!convertTask(message, n_, request_, rejection_)) {
+    counters_.reject(rejection_.counter, InputChannel::kTask, now_utime, rejection_.reason.c_str());
+    refused = rejection_.reason.c_str();
+  } else if (request_.reset_fault) {
+    const uint64_t judged = controller_.status().inputs[static_cast<size_t>(Input::kTask)].rejected;
+    refused = controller_.resetFault(now_utime, message.utime);
+    if (refused == nullptr) {
       counters_.add(DaemonCounter::kTaskResetFault);
-    } else if (controller_.submitTask(request_.task, now_utime) != nullptr) {
-      continue;  // counted and reasoned by the Controller (noteControllerRejections)
+    } else if (controller_.status().inputs[static_cast<size_t>(Input::kTask)].rejected == judged) {
+      // Not the stamp (the Controller counted that): the fault persists.
+      counters_.reject(DaemonCounter::kTaskResetFaultRefused, InputChannel::kTask, now_utime,
+                       "task: RESET_FAULT refused", refused);
     }
-    last_task_utime_ = task_message_.utime;
+  } else {
+    request_.task.utime = message.utime;
+    refused = controller_.submitTask(request_.task, now_utime);  // counted and reasoned by the Controller
+  }
+  if (refused == nullptr) {
+    task_taken_id_ = message.id;
+  } else {
+    task_refused_id_ = message.id;
+    task_refused_reason_.assign(refused, std::min(std::strlen(refused), DaemonCounters::kMaxRejectionText));
   }
   noteControllerRejections();
 }
 
 void ControlLoop::noteControllerRejections() {
-  const uint64_t total = controllerRejections(controller_.status());
-  if (total != controller_rejections_seen_) {
-    controller_rejections_seen_ = total;
-    counters_.noteRejection(controller_.status().last_rejection);
+  const ControllerStatus& s = controller_.status();
+  for (const auto& [input, channel] : kControllerInputs) {
+    const InputReport& r = s.inputs[static_cast<size_t>(input)];
+    uint64_t& seen = controller_rejections_seen_[static_cast<size_t>(input)];
+    if (r.rejected != seen) {
+      seen = r.rejected;
+      counters_.noteRejection(channel, r.last_rejection_utime, r.last_rejection);
+    }
   }
 }
 
@@ -212,6 +239,10 @@ void ControlLoop::publishStatus() {
   LoopFigures figures;
   figures.timing = &timing_;
   figures.overruns = overruns_;
+  figures.task_taken_id = task_taken_id_;
+  figures.task_refused_id = task_refused_id_;
+  figures.task_refused_reason = task_refused_reason_.c_str();
+  figures.sim_clock_accepted = counters_.get(DaemonCounter::kSimClockAccepted);
   if (!status_.publish(controller_, figures, counters_)) counters_.add(DaemonCounter::kLcmErrors);
 }
 

@@ -7,10 +7,11 @@
 //         CLOCK_REALTIME µs at start plus the monotonic time since, so it
 //         compares with mocap utimes (epoch µs) and never jumps.
 //   sim   one tick per <prefix>SIM_CLOCK, at the clock's utime (sim time),
-//         answered with <prefix>VALVE_CMD of the same seq. A repeated seq
-//         (the plant re-sends seq 0 until answered) gets the last command again
-//         without a tick; an older seq, or a utime not after the last, is
-//         ignored and counted.
+//         answered with <prefix>VALVE_CMD of the same seq; the tasks the clock
+//         carries (a scenario's, SPEC 4) are taken just before that tick. A
+//         repeated seq (the plant re-sends an unanswered clock) gets the last
+//         command again without a tick; anything but seq + 1 one period on
+//         (or seq 0 at utime 0 to start) is rejected, see onClock.
 //
 // One tick: queued tasks (decoded, checked, submitted), the newest mocap and
 // contact inputs, Controller::tick, the command published; then, at
@@ -21,6 +22,7 @@
 // allocation_probe.hpp for how that is checked).
 #pragma once
 
+#include <array>
 #include <csignal>
 #include <cstdint>
 #include <string>
@@ -62,9 +64,9 @@ class ControlLoop {
  private:
   void runWall(const volatile std::sig_atomic_t* stop);
   void runSim(const volatile std::sig_atomic_t* stop, const sigset_t& wait_mask);
-  void onClock(const softarm::sim_clock_t& clock, int64_t received_ns);
+  void onClock(const InputChannels::ClockHeader& clock);
   void tick(int64_t now_utime, int64_t seq, int64_t start_ns);
-  void handleTasks(int64_t now_utime);
+  void handleTask(const softarm::task_command_t& message, int64_t now_utime);
   void noteControllerRejections();
   void publishStatus();
   void watchdog(int64_t now_ns);
@@ -96,9 +98,11 @@ class ControlLoop {
   int64_t wall_seq_ = 0;
   int64_t last_seq_ = -1;
   int64_t last_clock_utime_ = 0;
-  int64_t last_now_utime_ = 0;
-  int64_t last_task_utime_ = INT64_MIN;
-  uint64_t controller_rejections_seen_ = 0;
+  int64_t last_now_utime_ = 0;  // the last tick's time: rejections between ticks carry it
+  std::array<uint64_t, static_cast<size_t>(Input::kCount)> controller_rejections_seen_{};
+  int64_t task_taken_id_ = -1;
+  int64_t task_refused_id_ = -1;
+  std::string task_refused_reason_;
   // Wall clock scale: CLOCK_REALTIME [µs] at monotonic_base_ns_.
   int64_t realtime_base_us_ = 0;
   int64_t monotonic_base_ns_ = 0;
@@ -107,6 +111,7 @@ class ControlLoop {
   uint64_t task_allocations_ = 0;
 
   softarm::task_command_t task_message_;
+  softarm::sim_clock_t clock_message_;
   TaskRequest request_;
   TaskRejection rejection_;
 };

@@ -13,12 +13,10 @@ const char* counterName(DaemonCounter c) {
     case DaemonCounter::kMocapBadCount: return "mocap.bad_count";
     case DaemonCounter::kMocapTooManyBodies: return "mocap.too_many_bodies";
     case DaemonCounter::kMocapSuperseded: return "mocap.superseded";
-    case DaemonCounter::kMocapOutOfOrder: return "mocap.time_backwards";
     case DaemonCounter::kContactBadFingerprint: return "contact.bad_fingerprint";
     case DaemonCounter::kContactTruncated: return "contact.truncated";
     case DaemonCounter::kContactTrailingBytes: return "contact.trailing_bytes";
     case DaemonCounter::kContactSuperseded: return "contact.superseded";
-    case DaemonCounter::kContactOutOfOrder: return "contact.time_backwards";
     case DaemonCounter::kTaskBadFingerprint: return "task.bad_fingerprint";
     case DaemonCounter::kTaskTruncated: return "task.truncated";
     case DaemonCounter::kTaskTrailingBytes: return "task.trailing_bytes";
@@ -30,17 +28,17 @@ const char* counterName(DaemonCounter c) {
     case DaemonCounter::kTaskWrongSize: return "task.wrong_size";
     case DaemonCounter::kTaskNonFinite: return "task.non_finite";
     case DaemonCounter::kTaskInvalid: return "task.invalid";
-    case DaemonCounter::kTaskTimeBackwards: return "task.time_backwards";
     case DaemonCounter::kTaskResetFault: return "task.reset_fault";
     case DaemonCounter::kTaskResetFaultRefused: return "task.reset_fault_refused";
     case DaemonCounter::kSimClockAccepted: return "sim_clock.accepted";
     case DaemonCounter::kSimClockBadFingerprint: return "sim_clock.bad_fingerprint";
     case DaemonCounter::kSimClockTruncated: return "sim_clock.truncated";
     case DaemonCounter::kSimClockTrailingBytes: return "sim_clock.trailing_bytes";
+    case DaemonCounter::kSimClockTooManyTasks: return "sim_clock.too_many_tasks";
     case DaemonCounter::kSimClockRepeated: return "sim_clock.repeated";
+    case DaemonCounter::kSimClockNotStarted: return "sim_clock.not_started";
     case DaemonCounter::kSimClockStale: return "sim_clock.stale";
-    case DaemonCounter::kSimClockTimeBackwards: return "sim_clock.time_backwards";
-    case DaemonCounter::kSimClockGap: return "sim_clock.gap";
+    case DaemonCounter::kSimClockSkippedAhead: return "sim_clock.skipped_ahead";
     case DaemonCounter::kSimClockPeriodMismatch: return "sim_clock.period_mismatch";
     case DaemonCounter::kLoopDrainLimit: return "loop.drain_limit";
     case DaemonCounter::kLcmErrors: return "lcm.errors";
@@ -51,14 +49,23 @@ const char* counterName(DaemonCounter c) {
   return "?";
 }
 
-void DaemonCounters::append(const char* text) {
-  const size_t room = kMaxRejectionText - last_rejection_.size();
-  last_rejection_.append(text, std::min(room, std::strlen(text)));
+const char* toString(InputChannel channel) {
+  switch (channel) {
+    case InputChannel::kMocap: return "mocap";
+    case InputChannel::kContact: return "contact";
+    case InputChannel::kTask: return "task";
+    case InputChannel::kSimClock: return "sim_clock";
+    case InputChannel::kCount: break;
+  }
+  return "?";
 }
 
-void DaemonCounters::reject(DaemonCounter c, const char* what, const char* detail) {
-  add(c);
-  last_rejection_.clear();
+void RejectionText::set(const char* what, const char* detail) {
+  const auto append = [this](const char* part) {
+    const size_t room = kMaxRejectionText - text.size();
+    text.append(part, std::min(room, std::strlen(part)));
+  };
+  text.clear();
   append(what);
   if (detail != nullptr) {
     append(": ");
@@ -66,9 +73,23 @@ void DaemonCounters::reject(DaemonCounter c, const char* what, const char* detai
   }
 }
 
-void DaemonCounters::noteRejection(const char* what) {
-  last_rejection_.clear();
-  append(what);
+void DaemonCounters::reject(DaemonCounter c, InputChannel channel, int64_t utime, const char* what,
+                            const char* detail) {
+  add(c);
+  ++rejected_[static_cast<size_t>(channel)];
+  RejectionText& slot = per_channel_[static_cast<size_t>(channel)];
+  slot.set(what, detail);
+  slot.utime = utime;
+  last_.set(slot.text.c_str());
+  last_.utime = utime;
+}
+
+void DaemonCounters::noteRejection(InputChannel channel, int64_t utime, const char* what) {
+  RejectionText& slot = per_channel_[static_cast<size_t>(channel)];
+  slot.set(what);
+  slot.utime = utime;
+  last_.set(what);
+  last_.utime = utime;
 }
 
 DaemonCounter wireCounter(InputChannel channel, WireError error) {
@@ -96,10 +117,13 @@ DaemonCounter wireCounter(InputChannel channel, WireError error) {
         case WireError::kTooMany: return D::kTaskTooLarge;
         default: return D::kTaskBadCount;
       }
+    case InputChannel::kCount:
+      break;
     case InputChannel::kSimClock:
       switch (error) {
         case WireError::kBadFingerprint: return D::kSimClockBadFingerprint;
         case WireError::kTrailingBytes: return D::kSimClockTrailingBytes;
+        case WireError::kTooMany: return D::kSimClockTooManyTasks;
         default: return D::kSimClockTruncated;
       }
   }

@@ -23,13 +23,11 @@ enum class DaemonCounter : int {
   kMocapTrailingBytes,
   kMocapBadCount,
   kMocapTooManyBodies,
-  kMocapSuperseded,     // accepted on the wire but replaced by a newer frame before the tick
-  kMocapOutOfOrder,     // "mocap.time_backwards": older than the frame already waiting
+  kMocapSuperseded,     // dropped unjudged: more frames in one period than the queue holds
   kContactBadFingerprint,
   kContactTruncated,
   kContactTrailingBytes,
   kContactSuperseded,
-  kContactOutOfOrder,   // "contact.time_backwards"
   kTaskBadFingerprint,
   kTaskTruncated,
   kTaskTrailingBytes,
@@ -41,18 +39,18 @@ enum class DaemonCounter : int {
   kTaskWrongSize,       // num_* inconsistent with the arm's n
   kTaskNonFinite,
   kTaskInvalid,         // the reference could not be built (e.g. sample times not increasing)
-  kTaskTimeBackwards,
   kTaskResetFault,      // RESET_FAULT accepted
   kTaskResetFaultRefused,
   kSimClockAccepted,
   kSimClockBadFingerprint,
   kSimClockTruncated,
   kSimClockTrailingBytes,
+  kSimClockTooManyTasks,
   kSimClockRepeated,    // same seq again: the last command re-sent, no tick
-  kSimClockStale,       // seq below the last one
-  kSimClockTimeBackwards,
-  kSimClockGap,         // seq skipped ahead
-  kSimClockPeriodMismatch,  // utime step differs from 1/rate
+  kSimClockNotStarted,  // rejected: the first clock of a run must be seq 0
+  kSimClockStale,       // rejected: seq below the last one
+  kSimClockSkippedAhead,    // rejected: seq beyond the next one
+  kSimClockPeriodMismatch,  // rejected: the next seq, but its utime is not one period on
   kLoopDrainLimit,      // a tick stopped draining at the per-tick message limit
   kLcmErrors,           // lcm_handle / lcm_publish failures
   kHeapAllocations,     // loop thread, outside task handling (only with the allocation probe)
@@ -62,35 +60,53 @@ enum class DaemonCounter : int {
 
 const char* counterName(DaemonCounter c);
 
-// The daemon's counts and the text of the most recent rejection (the daemon's
-// or, copied in by the loop, the Controller's). The text lives in a buffer
-// reserved at construction: recording a rejection of up to kMaxRejectionText
-// characters never allocates.
+// The daemon's input channels (the Controller's three, and the sim clock).
+enum class InputChannel { kMocap, kContact, kTask, kSimClock, kCount };
+inline constexpr size_t kInputChannels = static_cast<size_t>(InputChannel::kCount);
+const char* toString(InputChannel channel);  // "mocap", "contact", "task", "sim_clock"
+
+// A rejection text kept in a buffer reserved at construction: recording one
+// of up to kMaxRejectionText characters never allocates.
+struct RejectionText {
+  static constexpr size_t kMaxRejectionText = 255;
+  RejectionText() { text.reserve(kMaxRejectionText); }
+  void set(const char* what, const char* detail = nullptr);
+  std::string text;
+  int64_t utime = 0;  // controller time of the rejection [µs]
+};
+
+// The daemon's counts and the text of the most recent rejection, overall and
+// per input channel (SPEC 3: one channel's rejections never hide another's):
+// the daemon's own or, copied in by the loop, the Controller's.
 class DaemonCounters {
  public:
-  static constexpr size_t kMaxRejectionText = 255;
-
-  DaemonCounters() { last_rejection_.reserve(kMaxRejectionText); }
+  static constexpr size_t kMaxRejectionText = RejectionText::kMaxRejectionText;
 
   void add(DaemonCounter c, uint64_t k = 1) { values_[static_cast<size_t>(c)] += k; }
   uint64_t get(DaemonCounter c) const { return values_[static_cast<size_t>(c)]; }
   void set(DaemonCounter c, uint64_t v) { values_[static_cast<size_t>(c)] = v; }
 
-  // Counts c and records "<what>" (or "<what>: <detail>") as the last rejection.
-  void reject(DaemonCounter c, const char* what, const char* detail = nullptr);
+  // Counts c and records "<what>" (or "<what>: <detail>") as the last
+  // rejection on `channel`, at controller time `utime`.
+  void reject(DaemonCounter c, InputChannel channel, int64_t utime, const char* what,
+              const char* detail = nullptr);
   // Records a rejection counted elsewhere (the Controller's).
-  void noteRejection(const char* what);
-  const std::string& lastRejection() const { return last_rejection_; }
+  void noteRejection(InputChannel channel, int64_t utime, const char* what);
+  const std::string& lastRejection() const { return last_.text; }
+  const RejectionText& lastRejection(InputChannel channel) const {
+    return per_channel_[static_cast<size_t>(channel)];
+  }
+  // Rejections on `channel` made by the daemon (the Controller counts its own).
+  uint64_t rejected(InputChannel channel) const { return rejected_[static_cast<size_t>(channel)]; }
 
  private:
-  void append(const char* text);
-
   std::array<uint64_t, static_cast<size_t>(DaemonCounter::kCount)> values_{};
-  std::string last_rejection_;
+  RejectionText last_;
+  std::array<RejectionText, kInputChannels> per_channel_;
+  std::array<uint64_t, kInputChannels> rejected_{};
 };
 
 // The counter of a wire error on one input channel.
-enum class InputChannel { kMocap, kContact, kTask, kSimClock };
 DaemonCounter wireCounter(InputChannel channel, WireError error);
 
 // Names and values of the published table; built once at start-up.

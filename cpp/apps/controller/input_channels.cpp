@@ -30,12 +30,13 @@ const char* channelWhat(InputChannel c) {
 }  // namespace
 
 InputChannels::InputChannels(lcm_t* lcm, const ChannelNames& names, bool sim_clock,
-                             DaemonCounters& counters)
-    : lcm_(lcm), counters_(counters) {
-  mocap_scratch_.bodies.reserve(kMaxMocapBodies);
-  mocap_pending_.bodies.reserve(kMaxMocapBodies);
+                             DaemonCounters& counters, const int64_t* now_utime)
+    : lcm_(lcm), counters_(counters), now_utime_(now_utime) {
+  for (RawMessage& m : mocap_) m.bytes.resize(kMaxMocapFrameBytes);
+  mocap_message_.bodies.reserve(kMaxMocapBodies);
   frame_.bodies.reserve(kMaxMocapBodies);
-  for (RawTask& t : tasks_) t.bytes.resize(kTaskBytes);
+  for (RawMessage& t : tasks_) t.bytes.resize(kTaskBytes);
+  clock_.bytes.resize(kClockBytes);
   const auto add = [&](const std::string& channel, lcm_msg_handler_t handler) {
     lcm_subscription_t* s = lcm_subscribe(lcm_, channel.c_str(), handler, this);
     if (s != nullptr) {
@@ -67,7 +68,7 @@ void InputChannels::onSimClock(const lcm_recv_buf_t* rbuf, const char*, void* se
 }
 
 void InputChannels::wireReject(InputChannel channel, WireError error) {
-  counters_.reject(wireCounter(channel, error), channelWhat(channel), toString(error));
+  counters_.reject(wireCounter(channel, error), channel, *now_utime_, channelWhat(channel), toString(error));
 }
 
 // The callbacks run inside lcm_handle(), i.e. inside C code: nothing may throw
@@ -76,22 +77,15 @@ void InputChannels::wireReject(InputChannel channel, WireError error) {
 void InputChannels::mocap(const void* data, size_t size) {
   const WireError e = checkMocapFrame(data, size);
   if (e != WireError::kNone) return wireReject(InputChannel::kMocap, e);
-  try {
-    if (mocap_scratch_.decode(data, 0, static_cast<int>(size)) != static_cast<int>(size)) {
-      return wireReject(InputChannel::kMocap, WireError::kBadCount);
-    }
-  } catch (...) {
-    return wireReject(InputChannel::kMocap, WireError::kBadCount);
-  }
-  if (mocap_waiting_) {
-    if (mocap_scratch_.utime <= mocap_pending_.utime) {
-      counters_.reject(DaemonCounter::kMocapOutOfOrder, "mocap: frame not newer than the one waiting");
-      return;
-    }
+  if (mocap_count_ == kQueue) {  // the oldest goes: the newest frames matter most
+    mocap_head_ = (mocap_head_ + 1) % kQueue;
+    --mocap_count_;
     counters_.add(DaemonCounter::kMocapSuperseded);
   }
-  std::swap(mocap_scratch_, mocap_pending_);  // swaps the vectors' storage: no allocation
-  mocap_waiting_ = true;
+  RawMessage& slot = mocap_[(mocap_head_ + mocap_count_) % kQueue];
+  std::memcpy(slot.bytes.data(), data, size);  // size <= kMaxMocapFrameBytes: checked
+  slot.size = size;
+  ++mocap_count_;
 }
 
 void InputChannels::contact(const void* data, size_t size) {
@@ -101,75 +95,100 @@ void InputChannels::contact(const void* data, size_t size) {
   if (msg.decode(data, 0, static_cast<int>(size)) != static_cast<int>(size)) {
     return wireReject(InputChannel::kContact, WireError::kTruncated);
   }
-  if (contact_waiting_) {
-    if (msg.utime <= contact_pending_.utime) {
-      counters_.reject(DaemonCounter::kContactOutOfOrder,
-                       "contact: reading not newer than the one waiting");
-      return;
-    }
+  if (contact_count_ == kQueue) {
+    contact_head_ = (contact_head_ + 1) % kQueue;
+    --contact_count_;
     counters_.add(DaemonCounter::kContactSuperseded);
   }
-  contact_pending_ = msg;
-  contact_waiting_ = true;
+  contact_[(contact_head_ + contact_count_) % kQueue] = msg;
+  ++contact_count_;
 }
 
 void InputChannels::task(const void* data, size_t size) {
   if (size > kTaskBytes) {
-    counters_.reject(DaemonCounter::kTaskTooLarge, "task: message rejected", "larger than 256 KiB");
+    counters_.reject(DaemonCounter::kTaskTooLarge, InputChannel::kTask, *now_utime_,
+                     "task: message rejected", "larger than 256 KiB");
     return;
   }
   if (task_count_ == kTaskQueue) {
-    counters_.reject(DaemonCounter::kTaskQueueFull, "task: message rejected",
-                     "more tasks in one period than the queue holds");
+    counters_.reject(DaemonCounter::kTaskQueueFull, InputChannel::kTask, *now_utime_,
+                     "task: message rejected", "more tasks in one period than the queue holds");
     return;
   }
-  RawTask& slot = tasks_[(task_head_ + task_count_) % kTaskQueue];
+  RawMessage& slot = tasks_[(task_head_ + task_count_) % kTaskQueue];
   std::memcpy(slot.bytes.data(), data, size);
   slot.size = size;
   ++task_count_;
 }
 
+namespace {
+int64_t bigEndian(const uint8_t* p, int bytes) {
+  uint64_t v = 0;
+  for (int i = 0; i < bytes; ++i) v = (v << 8) | p[i];
+  return bytes == 4 ? static_cast<int64_t>(static_cast<int32_t>(static_cast<uint32_t>(v)))
+                    : static_cast<int64_t>(v);
+}
+}  // namespace
+
 void InputChannels::simClock(const void* data, size_t size) {
+  if (size > kClockBytes) return wireReject(InputChannel::kSimClock, WireError::kTooMany);
   const WireError e = checkSimClock(data, size);
   if (e != WireError::kNone) return wireReject(InputChannel::kSimClock, e);
-  softarm::sim_clock_t msg;
-  if (msg.decode(data, 0, static_cast<int>(size)) != static_cast<int>(size)) {
-    return wireReject(InputChannel::kSimClock, WireError::kTruncated);
-  }
-  clock_ = msg;
+  std::memcpy(clock_.bytes.data(), data, size);
+  clock_.size = size;
+  const uint8_t* p = clock_.bytes.data() + 8;  // after the fingerprint: utime, seq, num_tasks
+  clock_header_.utime = bigEndian(p, 8);
+  clock_header_.seq = bigEndian(p + 8, 8);
+  clock_header_.num_tasks = static_cast<int32_t>(bigEndian(p + 16, 4));
+  clock_header_.received_ns = monotonicNs();
   clock_pending_ = true;
-  clock_received_ns_ = monotonicNs();
 }
 
 const MocapFrame* InputChannels::takeMocap() {
-  if (!mocap_waiting_) return nullptr;
-  mocap_waiting_ = false;
-  const softarm::mocap_frame_t& m = mocap_pending_;
-  frame_.utime = m.utime;
-  frame_.bodies.resize(static_cast<size_t>(m.num_bodies));  // within the reserved capacity
-  for (int b = 0; b < m.num_bodies; ++b) {
-    const softarm::mocap_body_t& in = m.bodies[static_cast<size_t>(b)];
-    MocapBody& out = frame_.bodies[static_cast<size_t>(b)];
-    out.id = in.id;
-    out.position = {in.position[0], in.position[1], in.position[2]};
-    out.orientation = {in.orientation[0], in.orientation[1], in.orientation[2], in.orientation[3]};
-    out.tracked = in.tracked;
+  while (mocap_count_ > 0) {
+    const RawMessage& slot = mocap_[mocap_head_];
+    mocap_head_ = (mocap_head_ + 1) % kQueue;
+    --mocap_count_;
+    try {
+      if (mocap_message_.decode(slot.bytes.data(), 0, static_cast<int>(slot.size)) !=
+          static_cast<int>(slot.size)) {
+        wireReject(InputChannel::kMocap, WireError::kBadCount);
+        continue;
+      }
+    } catch (...) {
+      wireReject(InputChannel::kMocap, WireError::kBadCount);
+      continue;
+    }
+    const softarm::mocap_frame_t& m = mocap_message_;
+    frame_.utime = m.utime;
+    frame_.bodies.resize(static_cast<size_t>(m.num_bodies));  // within the reserved capacity
+    for (int b = 0; b < m.num_bodies; ++b) {
+      const softarm::mocap_body_t& in = m.bodies[static_cast<size_t>(b)];
+      MocapBody& out = frame_.bodies[static_cast<size_t>(b)];
+      out.id = in.id;
+      out.position = {in.position[0], in.position[1], in.position[2]};
+      out.orientation = {in.orientation[0], in.orientation[1], in.orientation[2], in.orientation[3]};
+      out.tracked = in.tracked;
+    }
+    return &frame_;
   }
-  return &frame_;
+  return nullptr;
 }
 
 const ContactReading* InputChannels::takeContact() {
-  if (!contact_waiting_) return nullptr;
-  contact_waiting_ = false;
-  reading_.utime = contact_pending_.utime;
-  reading_.force = {contact_pending_.force[0], contact_pending_.force[1]};
-  reading_.in_contact = contact_pending_.in_contact;
+  if (contact_count_ == 0) return nullptr;
+  const softarm::contact_sensor_t& m = contact_[contact_head_];
+  contact_head_ = (contact_head_ + 1) % kQueue;
+  --contact_count_;
+  reading_.utime = m.utime;
+  reading_.force = {m.force[0], m.force[1]};
+  reading_.in_contact = m.in_contact;
   return &reading_;
 }
 
 bool InputChannels::takeTask(softarm::task_command_t& out) {
   while (task_count_ > 0) {
-    const RawTask& slot = tasks_[task_head_];
+    const RawMessage& slot = tasks_[task_head_];
     task_head_ = (task_head_ + 1) % kTaskQueue;
     --task_count_;
     const WireError e = checkTaskCommand(slot.bytes.data(), slot.size);
@@ -189,10 +208,17 @@ bool InputChannels::takeTask(softarm::task_command_t& out) {
   return false;
 }
 
-const softarm::sim_clock_t& InputChannels::takeClock(int64_t* received_ns) {
+const InputChannels::ClockHeader& InputChannels::takeClock() {
   clock_pending_ = false;
-  *received_ns = clock_received_ns_;
-  return clock_;
+  return clock_header_;
+}
+
+bool InputChannels::decodeClock(softarm::sim_clock_t& out) const {
+  try {
+    return out.decode(clock_.bytes.data(), 0, static_cast<int>(clock_.size)) == static_cast<int>(clock_.size);
+  } catch (...) {
+    return false;
+  }
 }
 
 }  // namespace softarm::daemon

@@ -1,17 +1,24 @@
 // The daemon's input channels: <prefix>MOCAP, <prefix>CONTACT, <prefix>TASK
 // and, in sim mode, <prefix>SIM_CLOCK. The LCM callbacks check each payload's
-// layout (wire_format.hpp), decode it into preallocated messages and keep:
-//   mocap, contact  the newest message (by utime) since the loop last took one;
-//                   a message replaced before the tick counts as superseded, one
-//                   older than the one waiting as time_backwards;
-//   task            every message, in order, as raw bytes in a fixed queue (a task
-//                   is a command: RESET_FAULT then CURVATURE in one period must
-//                   both happen); decoded when the loop takes it;
-//   sim clock       the newest clock and when it was received.
-// Every rejection is counted by channel and reason in DaemonCounters. Nothing
-// allocates after construction, whatever arrives: counts are bounded by the
-// datagram before decode() sizes anything, and the buffers are reserved for
-// the limits (kMaxMocapBodies bodies, kTaskBytes per task).
+// layout (wire_format.hpp) and keep every well-formed message, in order of
+// receipt, in a fixed queue per channel (raw bytes, or the decoded reading);
+// the loop takes them all at the next tick and hands each to the Controller,
+// which judges its stamp against the tick's time. Nothing is judged by time
+// here: a message stamped in the future must not make the good ones after it
+// look old (no watermark moves before the Controller accepts a message).
+//   mocap, contact  up to kQueue messages per period; beyond that the oldest
+//                   is dropped unjudged (counted as superseded);
+//   task            every message (a task is a command: RESET_FAULT then
+//                   CURVATURE in one period must both happen); a full queue
+//                   rejects the newcomer;
+//   sim clock       the newest clock (the sim loop ticks on each before it
+//                   handles the next message), as raw bytes: the tasks it
+//                   carries are decoded when the loop takes it.
+// Wire rejections are counted by channel and reason in DaemonCounters, at the
+// time of the last tick (`now_utime` given at construction). Nothing allocates
+// after construction, whatever arrives: counts are bounded by the datagram
+// before decode() sizes anything, and the buffers are reserved for the limits
+// (kMaxMocapBodies bodies, kTaskBytes per task, kMaxClockTasks per clock).
 #pragma once
 
 #include <lcm/lcm.h>
@@ -43,16 +50,21 @@ struct ChannelNames {
 
 class InputChannels {
  public:
+  static constexpr size_t kQueue = 8;
   static constexpr size_t kTaskQueue = 8;
   static constexpr size_t kTaskBytes = 256 * 1024;
+  static constexpr size_t kClockBytes = 256 * 1024;
 
-  // Subscribes on `lcm` (the sim clock only with sim_clock); counts into `counters`.
-  InputChannels(lcm_t* lcm, const ChannelNames& names, bool sim_clock, DaemonCounters& counters);
+  // Subscribes on `lcm` (the sim clock only with sim_clock); counts into
+  // `counters` with the time *now_utime (the loop's last tick).
+  InputChannels(lcm_t* lcm, const ChannelNames& names, bool sim_clock, DaemonCounters& counters,
+                const int64_t* now_utime);
   ~InputChannels();
   InputChannels(const InputChannels&) = delete;
   InputChannels& operator=(const InputChannels&) = delete;
 
-  // The newest mocap frame / contact reading since the last call, or nullptr.
+  // The oldest queued mocap frame / contact reading, or nullptr when none is
+  // left. The pointer is valid until the next call.
   const MocapFrame* takeMocap();
   const ContactReading* takeContact();
 
@@ -61,8 +73,16 @@ class InputChannels {
   bool takeTask(softarm::task_command_t& out);
 
   bool clockPending() const { return clock_pending_; }
-  // The pending clock and the CLOCK_MONOTONIC time it was received [ns].
-  const softarm::sim_clock_t& takeClock(int64_t* received_ns);
+  struct ClockHeader {
+    int64_t utime = 0, seq = 0;
+    int32_t num_tasks = 0;
+    int64_t received_ns = 0;  // CLOCK_MONOTONIC at receipt [ns]
+  };
+  // Takes the pending clock: its fixed fields (decoded without allocating).
+  const ClockHeader& takeClock();
+  // The whole last taken clock, tasks included (decoding allocates for the
+  // tasks: call it only when header.num_tasks > 0, inside task handling).
+  bool decodeClock(softarm::sim_clock_t& out) const;
 
  private:
   static void onMocap(const lcm_recv_buf_t* rbuf, const char* channel, void* self);
@@ -79,24 +99,27 @@ class InputChannels {
   DaemonCounters& counters_;
   std::vector<lcm_subscription_t*> subscriptions_;
 
-  softarm::mocap_frame_t mocap_scratch_, mocap_pending_;
-  bool mocap_waiting_ = false;
-  MocapFrame frame_;
+  const int64_t* now_utime_;
 
-  softarm::contact_sensor_t contact_pending_{};
-  bool contact_waiting_ = false;
-  ContactReading reading_;
-
-  struct RawTask {
+  struct RawMessage {
     std::vector<uint8_t> bytes;
     size_t size = 0;
   };
-  std::array<RawTask, kTaskQueue> tasks_;
+  std::array<RawMessage, kQueue> mocap_;
+  size_t mocap_head_ = 0, mocap_count_ = 0;
+  softarm::mocap_frame_t mocap_message_;
+  MocapFrame frame_;
+
+  std::array<softarm::contact_sensor_t, kQueue> contact_{};
+  size_t contact_head_ = 0, contact_count_ = 0;
+  ContactReading reading_;
+
+  std::array<RawMessage, kTaskQueue> tasks_;
   size_t task_head_ = 0, task_count_ = 0;
 
-  softarm::sim_clock_t clock_{};
+  RawMessage clock_;
+  ClockHeader clock_header_;
   bool clock_pending_ = false;
-  int64_t clock_received_ns_ = 0;
 };
 
 }  // namespace softarm::daemon

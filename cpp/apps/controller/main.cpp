@@ -14,6 +14,7 @@
 #include <string>
 
 #include "command_line.hpp"
+#include "common/signals.hpp"
 #include "config_printer.hpp"
 #include "control_loop.hpp"
 #include "daemon_config.hpp"
@@ -69,15 +70,7 @@ int main(int argc, char** argv) {
   sigaction(SIGTERM, &action, nullptr);
   sigset_t wait_mask;
   sigemptyset(&wait_mask);
-  if (options->clock == ClockMode::kSim) {
-    sigset_t blocked;
-    sigemptyset(&blocked);
-    sigaddset(&blocked, SIGINT);
-    sigaddset(&blocked, SIGTERM);
-    sigprocmask(SIG_BLOCK, &blocked, &wait_mask);
-    sigdelset(&wait_mask, SIGINT);
-    sigdelset(&wait_mask, SIGTERM);
-  }
+  if (options->clock == ClockMode::kSim) wait_mask = softarm::apps::blockStopSignals();
 
   SdNotifier notifier;
   if (!notifier.problem().empty()) {

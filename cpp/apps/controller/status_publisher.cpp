@@ -6,6 +6,11 @@
 namespace softarm::daemon {
 namespace {
 
+static_assert(static_cast<int>(InputChannel::kMocap) == static_cast<int>(Input::kMocap) &&
+                  static_cast<int>(InputChannel::kContact) == static_cast<int>(Input::kContact) &&
+                  static_cast<int>(InputChannel::kTask) == static_cast<int>(Input::kTask),
+              "the daemon's channels start with the Controller's inputs");
+
 void setText(std::string& s, const char* text) {
   s.assign(text, std::min(StatusPublisher::kMaxText, std::strlen(text)));
 }
@@ -36,17 +41,27 @@ StatusPublisher::StatusPublisher(LcmBus& bus, std::string channel, int n, const 
   m.counter_names = table.names();
   m.counter_values.assign(table.names().size(), 0);
   m.transitions.resize(kTransitions);
+  m.num_channels = static_cast<int32_t>(kInputChannels);
+  m.channels.resize(kInputChannels);
+  for (size_t c = 0; c < kInputChannels; ++c) {
+    m.channels[c] = softarm::input_channel_status_t{};
+    m.channels[c].name = toString(static_cast<InputChannel>(c));
+  }
+  m.task_taken_id = m.task_refused_id = -1;
 
   // Size the buffer for the largest message: every text at its limit, every
   // transition slot used. Then the texts go back to empty, keeping capacity.
   const std::string longest(kMaxText, 'x');
-  m.fault_reason = m.last_rejection = longest;
+  m.fault_reason = m.last_rejection = m.task_refused_reason = longest;
   for (auto& t : m.transitions) t.reason = longest;
+  for (auto& c : m.channels) c.last_rejection = longest;
   m.num_transitions = kTransitions;
   buffer_.resize(static_cast<size_t>(m.getEncodedSize()));
   m.fault_reason.clear();
   m.last_rejection.clear();
+  m.task_refused_reason.clear();
   for (auto& t : m.transitions) t.reason.clear();
+  for (auto& c : m.channels) c.last_rejection.clear();
   m.num_transitions = 0;
 }
 
@@ -108,6 +123,28 @@ bool StatusPublisher::publish(const Controller& controller, const LoopFigures& l
   m.overruns = loop.overruns;
 
   table_.fill(s, counters, m.counter_values.data());
+
+  for (size_t c = 0; c < kInputChannels; ++c) {
+    const auto channel = static_cast<InputChannel>(c);
+    softarm::input_channel_status_t& out = m.channels[c];
+    const RejectionText& last = counters.lastRejection(channel);
+    setText(out.last_rejection, last.text.c_str());
+    out.last_rejection_utime = last.utime;
+    out.rejected = static_cast<int64_t>(counters.rejected(channel));
+    if (channel == InputChannel::kSimClock) {
+      out.accepted = static_cast<int64_t>(loop.sim_clock_accepted);  // it defines the time: offset 0
+      continue;
+    }
+    const InputReport& r = s.inputs[c];  // Input and InputChannel share the first three values
+    out.accepted = static_cast<int64_t>(r.accepted);
+    out.rejected += static_cast<int64_t>(r.rejected);
+    out.offset_last = r.offset_last;
+    out.offset_min = r.seen ? r.offset_min : 0.0;
+    out.offset_max = r.seen ? r.offset_max : 0.0;
+  }
+  m.task_taken_id = loop.task_taken_id;
+  m.task_refused_id = loop.task_refused_id;
+  setText(m.task_refused_reason, loop.task_refused_reason);
 
   m.transitions_total = static_cast<int64_t>(controller.transitionCount());
   const size_t kept = controller.transitionsKept();

@@ -20,6 +20,9 @@ namespace softarm::daemon {
 struct LoopFigures {
   const TimingStats* timing = nullptr;
   int64_t overruns = 0;
+  int64_t task_taken_id = -1, task_refused_id = -1;
+  const char* task_refused_reason = "";
+  uint64_t sim_clock_accepted = 0;
 };
 
 class StatusPublisher {

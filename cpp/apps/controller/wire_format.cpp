@@ -101,15 +101,12 @@ WireError checkContactSensor(const void* data, size_t size) {
   return fixedSize(data, size, softarm::contact_sensor_t::getHash(), kInt64 + 2 * kDouble + kBoolean);
 }
 
-WireError checkSimClock(const void* data, size_t size) {
-  return fixedSize(data, size, softarm::sim_clock_t::getHash(), 2 * kInt64);
-}
+namespace {
 
-WireError checkTaskCommand(const void* data, size_t size) {
-  Cursor c(data, size);
-  if (size < kFingerprint) return WireError::kTruncated;
-  if (!c.fingerprint(softarm::task_command_t::getHash())) return WireError::kBadFingerprint;
-  if (!c.skip(kInt64 + kInt8 + kInt8)) return WireError::kTruncated;  // utime, mode, reference
+// The body of a task_command_t (after its fingerprint, or nested in a
+// sim_clock_t, where nested structs carry none).
+WireError checkTaskBody(Cursor& c) {
+  if (!c.skip(kInt64 + kInt64 + kInt8 + kInt8)) return WireError::kTruncated;  // utime, id, mode, reference
   int32_t segments = 0, samples = 0, length = 0, chambers = 0;
   if (WireError e = countedArray(c, &segments, kDouble); e != WireError::kNone) return e;
   if (!c.skip(3 * kDouble)) return WireError::kTruncated;  // cosine offset, amplitude, period
@@ -126,7 +123,31 @@ WireError checkTaskCommand(const void* data, size_t size) {
   if (c.here()[length - 1] != 0) return WireError::kBadCount;
   c.skip(static_cast<uint64_t>(length));
   if (!c.skip(4 * kDouble)) return WireError::kTruncated;  // x_approach, x_target
-  if (WireError e = countedArray(c, &chambers, kDouble); e != WireError::kNone) return e;
+  return countedArray(c, &chambers, kDouble);
+}
+
+}  // namespace
+
+WireError checkSimClock(const void* data, size_t size) {
+  Cursor c(data, size);
+  if (size < kFingerprint) return WireError::kTruncated;
+  if (!c.fingerprint(softarm::sim_clock_t::getHash())) return WireError::kBadFingerprint;
+  if (!c.skip(2 * kInt64)) return WireError::kTruncated;  // utime, seq
+  int32_t tasks = 0;
+  if (!c.int32(&tasks)) return WireError::kTruncated;
+  if (tasks < 0) return WireError::kBadCount;
+  if (tasks > kMaxClockTasks) return WireError::kTooMany;
+  for (int32_t k = 0; k < tasks; ++k) {
+    if (WireError e = checkTaskBody(c); e != WireError::kNone) return e;
+  }
+  return done(c);
+}
+
+WireError checkTaskCommand(const void* data, size_t size) {
+  Cursor c(data, size);
+  if (size < kFingerprint) return WireError::kTruncated;
+  if (!c.fingerprint(softarm::task_command_t::getHash())) return WireError::kBadFingerprint;
+  if (WireError e = checkTaskBody(c); e != WireError::kNone) return e;
   return done(c);
 }
 

@@ -25,6 +25,9 @@ const char* toString(WireError e);  // "bad_fingerprint", "truncated", ...
 
 // Limits of what the daemon accepts (and preallocates for).
 inline constexpr int32_t kMaxMocapBodies = 256;
+inline constexpr int32_t kMaxClockTasks = 8;  // tasks carried by one sim clock
+// Encoded size of a mocap frame with kMaxMocapBodies bodies.
+inline constexpr size_t kMaxMocapFrameBytes = 8 + 8 + 4 + static_cast<size_t>(kMaxMocapBodies) * (4 + 7 * 8 + 1);
 
 WireError checkMocapFrame(const void* data, size_t size);
 WireError checkContactSensor(const void* data, size_t size);

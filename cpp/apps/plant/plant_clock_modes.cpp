@@ -11,6 +11,7 @@
 #include <cstdio>
 
 #include "plant_messages.hpp"
+#include "softarm/recorder_ack_t.hpp"
 #include "softarm/plant/offline_run.hpp"
 
 namespace softarm::plant_app {
@@ -167,6 +168,44 @@ bool durationReached(const ClockOptions& o, int64_t t_ns) {
 
 }  // namespace
 
+std::vector<ScheduledTask> loadTaskSchedule(const std::string& path, int64_t period_ns) {
+  lcm::LogFile log(path, "r");
+  if (!log.good()) throw std::runtime_error("--tasks " + path + ": cannot open the LCM log");
+  std::vector<ScheduledTask> tasks;
+  for (const lcm::LogEvent* e = log.readNextEvent(); e != nullptr; e = log.readNextEvent()) {
+    ScheduledTask t;
+    if (e->timestamp < 0 ||
+        t.message.decode(e->data, 0, static_cast<int>(e->datalen)) != static_cast<int>(e->datalen)) {
+      throw std::runtime_error("--tasks " + path + ": event " + std::to_string(e->eventnum) +
+                               " is not a task_command_t at a time >= 0");
+    }
+    // Round half up on the integer grid: exact for every t, no float ties.
+    t.tick = (e->timestamp * 1000 + period_ns / 2) / period_ns;
+    if (!tasks.empty() && t.tick < tasks.back().tick) {
+      throw std::runtime_error("--tasks " + path + ": event " + std::to_string(e->eventnum) +
+                               " is earlier than the one before it");
+    }
+    tasks.push_back(std::move(t));
+  }
+  return tasks;
+}
+
+namespace {
+
+// The recorder's acknowledgements (sim mode with a recorder in the lockstep).
+class AckListener {
+ public:
+  void handle(const lcm::ReceiveBuffer*, const std::string&, const softarm::recorder_ack_t* msg) {
+    if (msg->seq > acked_) acked_ = msg->seq;
+  }
+  int64_t acked() const { return acked_; }
+
+ private:
+  int64_t acked_ = -1;
+};
+
+}  // namespace
+
 int runSimClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const ClockOptions& options) {
   const plant::PlantConfig& config = plant.config();
   const int n = plant.n();
@@ -174,6 +213,13 @@ int runSimClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const Cloc
   lcm::Subscription* sub =
       lcm.subscribe(out.channel(Channel::kValveCmd), &ValveListener::handle, &listener);
   sub->setQueueCapacity(1000);  // a burst of stray commands must not drop the awaited one
+  AckListener acks;
+  lcm::Subscription* ack_sub = nullptr;
+  if (options.recorder) {
+    ack_sub = lcm.subscribe(out.channel(Channel::kRecorderAck), &AckListener::handle, &acks);
+    ack_sub->setQueueCapacity(1000);
+  }
+  size_t next_task = 0;
   OutputPump pump(plant, out, 0);
   const int64_t period = plant.periodNs();
   // A clock message can be lost (UDP; a flood on the bus): every clock is
@@ -191,6 +237,13 @@ int runSimClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const Cloc
     if (durationReached(options, t_k) || g_stop) break;
     clock.seq = k;
     clock.utime = t_k / 1000;
+    clock.tasks.clear();
+    // A task scheduled before the first tick (or at a tick already gone) rides in the next clock.
+    while (next_task < options.tasks.size() && options.tasks[next_task].tick <= k) {
+      clock.tasks.push_back(options.tasks[next_task++].message);
+      clock.tasks.back().utime = clock.utime;
+    }
+    clock.num_tasks = static_cast<int32_t>(clock.tasks.size());
     out.send(Channel::kSimClock, clock, clock.utime);
     listener.expect(k);
     const int64_t start = monotonicNs();
@@ -198,21 +251,30 @@ int runSimClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const Cloc
     const int64_t deadline = start + std::llround(timeout * 1e9);
     const int64_t resend_every = k == 0 ? kStartupResendNs : kResendNs;
     int64_t next_resend = start + resend_every;
-    while (!listener.received()) {
+    const auto answered = [&] { return listener.received() && (!options.recorder || acks.acked() >= k); };
+    while (!answered()) {
       if (g_stop) break;
       if (listener.wrongSize() != 0) return wrongSizeError(listener, out, n);
       const int64_t now = monotonicNs();
       if (now >= deadline) {
-        std::fprintf(stderr,
-                     "softarm-plant: no %s with seq %" PRId64 " within %.3g s after %s (sim time "
-                     "%.6f s): is a controller running with --clock sim on %s?\n",
-                     out.channel(Channel::kValveCmd).c_str(), k, timeout,
-                     out.channel(Channel::kSimClock).c_str(), static_cast<double>(t_k) * 1e-9,
-                     options.lcm_url.c_str());
+        if (!listener.received()) {
+          std::fprintf(stderr,
+                       "softarm-plant: no %s with seq %" PRId64 " within %.3g s after %s (sim time "
+                       "%.6f s): is a controller running with --clock sim on %s?\n",
+                       out.channel(Channel::kValveCmd).c_str(), k, timeout,
+                       out.channel(Channel::kSimClock).c_str(), static_cast<double>(t_k) * 1e-9,
+                       options.lcm_url.c_str());
+        } else {
+          std::fprintf(stderr,
+                       "softarm-plant: no %s for seq %" PRId64 " within %.3g s (sim time %.6f s): "
+                       "is softarm-recorder running on %s (--recorder)?\n",
+                       out.channel(Channel::kRecorderAck).c_str(), k, timeout,
+                       static_cast<double>(t_k) * 1e-9, options.lcm_url.c_str());
+        }
         return 3;
       }
       if (now >= next_resend) {
-        out.send(Channel::kSimClock, clock, clock.utime, true);
+        out.send(Channel::kSimClock, clock, clock.utime, true, false);  // a re-send: not logged
         next_resend += resend_every;
       }
       const int64_t wake = std::min(deadline, next_resend);
@@ -236,6 +298,7 @@ int runSimClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const Cloc
                        " ticks (%ld stray commands ignored, %ld non-finite)\n",
                static_cast<double>(plant.nowNs()) * 1e-9, k, listener.ignored(), listener.nonFinite());
   lcm.unsubscribe(sub);
+  if (ack_sub != nullptr) lcm.unsubscribe(ack_sub);
   return 0;
 }
 

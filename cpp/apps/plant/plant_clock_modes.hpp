@@ -1,11 +1,16 @@
 // The three clock modes of softarm-plant (SPEC 4).
 //
-//   sim     lockstep: for tick k publish <prefix>SIM_CLOCK(seq k, utime t_k), wait
-//           (bounded) for <prefix>VALVE_CMD with seq k, apply it, integrate one
-//           period, publish the sensor messages due by t_{k+1} and
+//   sim     lockstep: for tick k publish <prefix>SIM_CLOCK(seq k, utime t_k,
+//           the scenario's tasks of tick k), wait (bounded) for
+//           <prefix>VALVE_CMD with seq k — and, with a recorder in the
+//           lockstep, for its <prefix>RECORDER_ACK of seq k — apply the command,
+//           integrate one period, publish the sensor messages due by t_{k+1} and
 //           <prefix>PLANT_STATE(seq k+1). Until the first reply, SIM_CLOCK seq 0 is
 //           re-sent every 100 ms (the controller may subscribe after the plant
 //           starts; it must answer a repeated seq without ticking again).
+//           Tasks (--tasks): a task at scenario time t rides in the clock of
+//           tick round(t / period), stamped with that tick's utime, so it acts
+//           at that tick whatever the machine's load (SPEC 4).
 //   wall    real time: integrate period by period as CLOCK_MONOTONIC reaches each
 //           boundary (absolute deadlines; a late period is integrated at once, so
 //           the simulation catches up instead of drifting), apply the newest valve
@@ -20,6 +25,9 @@
 #include <cstdint>
 #include <lcm/lcm-cpp.hpp>
 #include <string>
+#include <vector>
+
+#include "softarm/task_command_t.hpp"
 
 #include "plant_outputs.hpp"
 #include "softarm/plant/plant.hpp"
@@ -30,11 +38,24 @@ namespace softarm::plant_app {
 // Set by the SIGINT/SIGTERM handler.
 extern volatile std::sig_atomic_t g_stop;
 
+// One task of the scenario: the tick it rides in and the message.
+struct ScheduledTask {
+  int64_t tick = 0;
+  softarm::task_command_t message;
+};
+
 struct ClockOptions {
   int64_t duration_ns = -1;  // < 0: until a signal
   std::string lcm_url;       // for messages
   sigset_t wait_mask;        // signal mask while waiting (SIGINT/SIGTERM unblocked)
+  std::vector<ScheduledTask> tasks;  // sim: by tick, in order
+  bool recorder = false;     // sim: wait for the recorder's ack of every clock
 };
+
+// Reads a task schedule: an LCM log whose events are task_command_t, each at
+// its scenario time (the event timestamp, µs since the start); tick =
+// round(t / period). Throws std::runtime_error naming the file and event.
+std::vector<ScheduledTask> loadTaskSchedule(const std::string& path, int64_t period_ns);
 
 int runSimClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const ClockOptions& options);
 int runWallClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const ClockOptions& options);

@@ -8,7 +8,7 @@ namespace softarm::plant_app {
 MessageSink::MessageSink(const std::string& prefix, lcm::LCM* lcm, const std::string& log_path,
                          const std::string& csv_path, int n)
     : lcm_(lcm), buffer_(4096) {
-  const char* names[] = {"MOCAP", "CONTACT", "VALVE_CMD", "PLANT_STATE", "SIM_CLOCK"};
+  const char* names[] = {"MOCAP", "CONTACT", "VALVE_CMD", "PLANT_STATE", "SIM_CLOCK", "RECORDER_ACK"};
   for (int c = 0; c < static_cast<int>(Channel::kCount); ++c) channels_[c] = prefix + names[c];
   if (!log_path.empty()) {
     log_ = std::make_unique<lcm::LogFile>(log_path, "w");
@@ -34,12 +34,12 @@ MessageSink::~MessageSink() {
   if (csv_ != nullptr) std::fclose(csv_);
 }
 
-void MessageSink::deliver(Channel c, int size, int64_t log_utime, bool publish) {
+void MessageSink::deliver(Channel c, int size, int64_t log_utime, bool publish, bool log) {
   const std::string& name = channel(c);
   if (publish && lcm_ != nullptr && lcm_->publish(name, buffer_.data(), static_cast<unsigned>(size)) != 0) {
     throw std::runtime_error("cannot publish on " + name);
   }
-  if (log_) {
+  if (log_ && log) {
     lcm::LogEvent event;
     event.eventnum = 0;  // numbered by the log writer
     event.timestamp = log_utime;

@@ -15,7 +15,7 @@
 
 namespace softarm::plant_app {
 
-enum class Channel { kMocap, kContact, kValveCmd, kPlantState, kSimClock, kCount };
+enum class Channel { kMocap, kContact, kValveCmd, kPlantState, kSimClock, kRecorderAck, kCount };
 
 class MessageSink {
  public:
@@ -29,15 +29,18 @@ class MessageSink {
 
   const std::string& channel(Channel c) const { return channels_[static_cast<int>(c)]; }
 
-  // Encodes once; publishes (if LCM) and logs with log timestamp `log_utime`.
+  // Encodes once; publishes (if LCM and `publish`) and logs (if a log and
+  // `log`) with log timestamp `log_utime`. Re-sends of an unanswered clock are
+  // transport, not simulation: published, not logged (the log stays the same
+  // whatever the machine's load).
   template <class Message>
-  void send(Channel c, const Message& msg, int64_t log_utime, bool publish = true) {
+  void send(Channel c, const Message& msg, int64_t log_utime, bool publish = true, bool log = true) {
     const int size = msg.getEncodedSize();
     if (static_cast<int>(buffer_.size()) < size) buffer_.resize(static_cast<size_t>(size));
     if (msg.encode(buffer_.data(), 0, size) != size) {
       throw std::runtime_error("cannot encode a message for " + channel(c));
     }
-    deliver(c, size, log_utime, publish);
+    deliver(c, size, log_utime, publish, log);
   }
 
   // One CSV row of ground truth.
@@ -45,7 +48,7 @@ class MessageSink {
   void flush();
 
  private:
-  void deliver(Channel c, int size, int64_t log_utime, bool publish);
+  void deliver(Channel c, int size, int64_t log_utime, bool publish, bool log);
 
   std::string channels_[static_cast<int>(Channel::kCount)];
   lcm::LCM* lcm_;

@@ -5,11 +5,28 @@
 // Everything is sized in the constructor; tick() allocates nothing. Task
 // changes (submitTask) are operator events and may allocate (a sampled
 // reference is copied); the daemon calls them between ticks.
+//
+// Time (SPEC 3 "Time"). Every input is judged against the controller's own
+// clock, `now` of the call that hands it over (the daemon: realtime at the
+// tick in wall mode, the tick's simulated time in sim mode):
+//   - stamped more than safety.max_clock_skew ahead of now: rejected (future);
+//   - older than its channel's timeout (mocap_timeout, contact_timeout,
+//     task_timeout): rejected (too_old);
+//   - not after the channel's last accepted stamp: rejected (time_backwards).
+// A rejected message never moves a channel's watermark, so no stamp can lock
+// a channel out: the worst an accepted early stamp can do is hold off the
+// following frames for max_clock_skew, which the config keeps below half of
+// mocap_timeout. Staleness is measured from the receipt (the `now` at which
+// the last frame was accepted), never from a stamp, so no stamp can make an
+// age negative: stale mocap faults within mocap_timeout plus one period of the
+// receipt of the last accepted frame. Each channel's report keeps its last
+// rejection and the stamp-to-receipt offsets of what it accepted.
 #pragma once
 
 #include <Eigen/Core>
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -66,6 +83,11 @@ struct Task {
   Eigen::Vector2d x_target = Eigen::Vector2d::Zero();
   // kPressure: 2n chamber pressures within [p_min, p_max].
   Eigen::VectorXd pressures;
+  // The sender's stamp [µs] on the controller's clock, judged like every input
+  // (future / too old / before the last accepted task's); kUnstamped: not
+  // judged (in-process callers that hand a task over at `now`).
+  static constexpr int64_t kUnstamped = INT64_MIN;
+  int64_t utime = kUnstamped;
 };
 
 struct ValveCommand {
@@ -89,15 +111,40 @@ enum class Counter : int {
   kMocapTimeBackwards,
   kMocapMissingBody,
   kMocapUnknownBody,
+  kMocapFuture,
+  kMocapTooOld,
   kContactAccepted,
   kContactNonFinite,
   kContactTimeBackwards,
+  kContactFuture,
+  kContactTooOld,
   kTaskAccepted,
   kTaskRejected,
+  kTaskFuture,
+  kTaskTooOld,
+  kTaskTimeBackwards,
   kFaults,
   kCount
 };
 const char* counterName(Counter c);
+
+// The controller's input channels, for their reports.
+enum class Input : int { kMocap, kContact, kTask, kCount };
+const char* toString(Input input);  // "mocap", "contact", "task"
+
+// What one input channel has seen (SPEC 3 "Time").
+struct InputReport {
+  uint64_t accepted = 0, rejected = 0;
+  const char* last_rejection = "";  // static storage; "" before the first
+  int64_t last_rejection_utime = 0;  // controller time of it
+  // Receipt − stamp of the accepted messages [s] (0 / +inf / -inf before one).
+  double offset_last = 0.0;
+  double offset_min = std::numeric_limits<double>::infinity();
+  double offset_max = -std::numeric_limits<double>::infinity();
+  bool seen = false;             // a message was accepted
+  int64_t last_stamp = 0;        // watermark: the last accepted stamp [µs]
+  int64_t last_receipt = 0;      // controller time it was accepted at [µs]
+};
 
 struct ControllerStatus {
   int64_t utime = 0;
@@ -114,8 +161,9 @@ struct ControllerStatus {
   double integral_c = 0.0;
   bool in_contact = false;
   Eigen::Vector2d contact_force = Eigen::Vector2d::Zero();
-  double mocap_age = 0.0;  // [s]; +inf before the first frame
+  double mocap_age = 0.0;  // since the receipt of the last accepted frame [s]; +inf before one
   std::array<uint64_t, static_cast<size_t>(Counter::kCount)> counters{};
+  std::array<InputReport, static_cast<size_t>(Input::kCount)> inputs{};
 };
 
 class Controller {
@@ -123,15 +171,23 @@ class Controller {
   explicit Controller(const ControllerConfig& config);
 
   // One control period at now_utime with the inputs that arrived since the
-  // last tick (nullptr: none). Returns the valve command of this tick.
+  // last tick (nullptr: none; each is handed to ingestMocap / ingestContact
+  // first). Returns the valve command of this tick.
   const ValveCommand& tick(int64_t now_utime, const MocapFrame* mocap,
                            const ContactReading* contact);
 
+  // Inputs received at now_utime (judged against it, see "Time" above), to
+  // be used by the next tick; several may be handed over before one tick, in
+  // the order received. True when accepted. Never allocate.
+  bool ingestMocap(const MocapFrame& frame, int64_t now_utime);
+  bool ingestContact(const ContactReading& reading, int64_t now_utime);
+
   // Validates and, if valid, switches task; returns nullptr when accepted or
   // the reason of the rejection (static string). The mode does not change on
-  // rejection. A RESET_FAULT is resetFault().
+  // rejection. A RESET_FAULT is resetFault() (stamp: the message's utime,
+  // judged like a task's; kUnstamped: not judged).
   const char* submitTask(const Task& task, int64_t now_utime);
-  const char* resetFault(int64_t now_utime);
+  const char* resetFault(int64_t now_utime, int64_t stamp_utime = Task::kUnstamped);
 
   const ControllerStatus& status() const { return status_; }
   const ValveCommand& command() const { return command_; }
@@ -154,8 +210,14 @@ class Controller {
   void stopTask(int64_t now, const char* reason);
   bool faultCleared() const;
   bool needsMocap() const;
-  void ingestContact(const ContactReading& reading);
-  void ingestMocap(const MocapFrame& frame);
+  // The stamp checks shared by every channel: nullptr, or the rejection
+  // (counted and reported on `input`).
+  const char* judgeStamp(Input input, int64_t stamp, int64_t now, double max_age, Counter future,
+                         Counter too_old, Counter backwards, bool strictly_after);
+  void reject(Input input, Counter c, const char* reason, int64_t now);
+  void accept(Input input, int64_t stamp, int64_t now);
+  const char* refuseTask(const char* reason, int64_t now);
+  InputReport& report(Input input) { return status_.inputs[static_cast<size_t>(input)]; }
   void runLaw(int64_t now);
   void commandPressures(CommandMode mode, const Eigen::Ref<const Eigen::VectorXd>& pressures);
   void commandSafe();

@@ -24,6 +24,10 @@ enum class FaultRecovery { kAutomatic, kOnReset };
 struct SafetyConfig {
   double mocap_timeout = 0.05;    // [s] without an accepted frame → FAULT (closed-loop tasks)
   double contact_timeout = 0.1;   // [s] without a sensor reading → sensor invalid (no contact)
+  // Inputs stamped further ahead of the controller's clock are rejected [s];
+  // below mocap_timeout / 2, so one accepted early stamp cannot starve mocap.
+  double max_clock_skew = 0.01;
+  double task_timeout = 1.0;      // [s] a task stamped longer ago is rejected (too old)
   SafeAction action = SafeAction::kVent;
   FaultRecovery recovery = FaultRecovery::kAutomatic;
 };

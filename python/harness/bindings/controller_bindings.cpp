@@ -99,6 +99,20 @@ py::dict statusDict(const Controller& c) {
   d["in_contact"] = s.in_contact;
   d["contact_force"] = s.contact_force;
   d["mocap_age"] = s.mocap_age;
+  py::dict inputs;
+  for (int k = 0; k < static_cast<int>(Input::kCount); ++k) {
+    const InputReport& r = s.inputs[static_cast<size_t>(k)];
+    py::dict one;
+    one["accepted"] = r.accepted;
+    one["rejected"] = r.rejected;
+    one["last_rejection"] = r.last_rejection;
+    one["last_rejection_utime"] = r.last_rejection_utime;
+    one["offset_last"] = r.offset_last;
+    one["offset_min"] = r.offset_min;
+    one["offset_max"] = r.offset_max;
+    inputs[toString(static_cast<Input>(k))] = one;
+  }
+  d["inputs"] = inputs;
   py::dict counters;
   for (int k = 0; k < static_cast<int>(Counter::kCount); ++k) {
     counters[counterName(static_cast<Counter>(k))] = s.counters[static_cast<size_t>(k)];

@@ -118,7 +118,7 @@ def analyze(log_path: Path, experiment: Optional[str] = None, window: Optional[T
         missing = [m for m in sent_tasks if m.encode() not in logged]
         tasks_not_logged = len(missing)
         if missing:
-            log.tasks = sorted(log.tasks + [(m.utime * 1e-6, m) for m in missing], key=lambda x: x[1].utime)
+            log.tasks = sorted(log.tasks + [((m.utime - log.utime0) * 1e-6, m) for m in missing], key=lambda x: x[0])
     experiment = experiment or detect_experiment(log)
     controller_config = controller_config or _beside(log_path, "controller.yaml", _repo_config("controller.yaml"))
     plant_config = plant_config or _beside(log_path, "plant.yaml", _repo_config("plant.yaml"))

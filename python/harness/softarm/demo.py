@@ -3,7 +3,8 @@
 softarm-plant (the "true" arm: stiffness +20 %, damping +30 %, actuator gain
 −10 %, masses +10 % off the controller's nominal model), the real daemon
 softarm-controller, both in sim clock (lockstep: deterministic, independent of
-the machine's load), and lcm-logger, started and wired by the harness from
+the machine's load), and softarm-recorder (in the lockstep too: the bus log is
+complete), started and wired by the harness from
 config/scenarios/curvature_tracking.yaml and surface_following.yaml:
 
 1. curvature tracking of q̄_i(t) = π/20 − π/24 cos(2πt/3) without and with the
@@ -39,9 +40,9 @@ def run_demo(out_root: Optional[Path] = None, build: bool = True, network_mode: 
 
     start = time.monotonic()
     say("softarm demo: the paper's experiments closed loop — softarm-plant + softarm-controller "
-        "(sim clock, lockstep) + lcm-logger")
+        "+ softarm-recorder (sim clock, lockstep)")
     if build:
-        say(f"build: checking softarm-plant and softarm-controller in {paths.build_dir()}")
+        say(f"build: checking {', '.join(paths.BINARIES)} in {paths.build_dir()}")
         paths.ensure_built(say=lambda line: say(f"build: {line}"))
     root = Path(out_root) if out_root is not None else paths.repo_root() / "runs"
     directory = root / f"{time.strftime('%Y%m%d-%H%M%S')}-demo"

@@ -6,17 +6,26 @@ For each run of a scenario (softarm.scenario), in a directory of its own:
    against an in-process Controller (softarm.runconfig) — before any process;
 2. in a private network namespace when one can be made (else on the host with
    ttl=0 and a port of its own; the first progress line says which):
-   lcm-logger, then softarm-controller (ready once it reports its clock), then
-   softarm-plant, each in a process group of its own (softarm.processes);
-3. the scenario's task commands go out on SOFTARM_TASK at their times on the
-   run's clock (sim: the plant's SOFTARM_SIM_CLOCK), not before the controller
-   reports a fresh estimate (a task before the first mocap frame would fault);
-   state transitions are reported as they happen;
-4. when the plant has run its duration: the logger catches up, the daemon is
-   stopped (SIGTERM: safe command, exit 0), then the logger (SIGINT). On any
+   the recorder, then softarm-controller (ready once it reports its clock),
+   then softarm-plant, each in a process group of its own (softarm.processes);
+3. sim clock: everything is in the lockstep. The scenario's tasks go to the
+   plant as a schedule (--tasks): each rides in the SOFTARM_SIM_CLOCK of its
+   tick, round(t / period), whatever this process's speed; the recorder is
+   softarm-recorder, which acknowledges every clock it has written, and the
+   plant waits for that (--recorder), so the bus log is complete. Wall clock:
+   the tasks go out on SOFTARM_TASK at their times (stamped with the realtime
+   clock), not before the controller reports a fresh estimate; the recorder is
+   lcm-logger. State transitions are reported as they happen;
+4. when the plant has run its duration: the recorder catches up, the daemon is
+   stopped (SIGTERM: safe command, exit 0), then the recorder (SIGINT). On any
    failure, timeout or Ctrl-C every process is stopped the same way
    (SIGKILL after a grace) and waited for: nothing is left behind;
-5. the log is evaluated (softarm.analysis): metrics.json and plots beside it.
+5. sim clock: the bus log is checked against the plant's own record (every
+   message the plant published and every command it applied must be in it) —
+   an incomplete log fails the run; then the log is evaluated
+   (softarm.analysis), up to the plant's last state (a wall-clock daemon
+   faults on stale mocap once the plant is gone: that is not the run):
+   metrics.json and plots beside it. Times are seconds since the run's start.
 
 Then the scenario's acceptance is checked over its runs and written with the
 comparison table into the scenario's directory (runs/<timestamp>-<name>/).
@@ -35,6 +44,7 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any, Callable, Dict, List, Optional, Sequence, Union
 
+from softarm import interrupt
 from softarm import metrics as M
 from softarm import paths
 from softarm.analysis import Analysis, analyze, write_json
@@ -94,6 +104,9 @@ class _Monitor:
         self.lcm = lcm.LCM(url)
         self.clock = clock
         self.sim_utime: Optional[int] = None
+        self.clock_tasks: List[Any] = []  # tasks seen riding in sim clocks (once per seq)
+        self._last_seq = -1
+        self.utime0 = 0  # the run's start on its clock [µs] (wall: set when the plant starts)
         self.status = None
         self.statuses = 0
         self.transitions: Dict[tuple, Any] = {}
@@ -111,7 +124,11 @@ class _Monitor:
                     self.new_transitions.append(tr)
 
         def on_clock(_channel, data):
-            self.sim_utime = sim_clock_t.decode(data).utime
+            c = sim_clock_t.decode(data)
+            self.sim_utime = c.utime
+            if c.seq > self._last_seq:
+                self._last_seq = c.seq
+                self.clock_tasks.extend(c.tasks)
 
         self._subs = [self.lcm.subscribe("SOFTARM_STATUS", on_status)]
         if clock == "sim":
@@ -131,6 +148,10 @@ class _Monitor:
             self.lcm.handle()
             handled += 1
             wait = 0.0
+
+    def seconds(self, utime: int) -> float:
+        """A message's utime as seconds since the run's start."""
+        return (utime - self.utime0) * 1e-6
 
     def publish(self, channel: str, message) -> None:
         self.lcm.publish(channel, message.encode())
@@ -181,6 +202,7 @@ class Harness:
         binaries = {
             "plant": paths.binary("softarm-plant"),
             "controller": paths.binary("softarm-controller"),
+            "recorder": paths.binary("softarm-recorder"),
             "logger": paths.system_program("lcm-logger", "liblcm-bin"),
         }
         result = ScenarioResult(scenario, directory, {})
@@ -227,16 +249,22 @@ class Harness:
             (p.directory / "error.txt").write_text(f"{type(e).__name__}: {e}\n")
             raise
         wall = time.monotonic() - started
+        interrupt.check()  # an interrupted run is never evaluated
         result = RunResult(p.run.name, p.directory, log_path, description, wall, sim_end)
+        if p.scenario.clock == "sim":
+            missing = check_complete(log_path, _plant_log(log_path))
+            if missing:
+                raise HarnessError(f"{label}: the bus log {log_path} is incomplete: " + "; ".join(missing))
         analysis = analyze(log_path, p.scenario.experiment, p.scenario.window, p.controller_config,
                            p.plant_config, p.directory, p.run.name, plots=self.plots,
-                           sent_tasks=[t.message for t in p.messages])
+                           sent_tasks=[t.message for t in p.messages] if p.scenario.clock == "wall" else None)
         lost, kept = analysis.log.missing_plant_states, len(analysis.log.truth_seq)
         tasks_lost = analysis.metrics["tasks_not_in_log"]
         if lost or tasks_lost:
             self.say(f"[{label}] note: lcm-logger missed {lost} of {kept} plant states"
                      + (f" and {tasks_lost} task(s)" if tasks_lost else "")
-                     + f" on the busy bus; the metrics use the plant's own log ({_plant_log(log_path).name})")
+                     + f" (wall clock: it is outside any lockstep); the metrics use the plant's own log "
+                     f"({_plant_log(log_path).name})")
         analysis.metrics.update({"network": description, "wall_seconds": wall, "sim_seconds": sim_end,
                                  "clock": p.scenario.clock, "seed": p.run.seed})
         write_json(p.directory / "metrics.json", analysis.metrics)
@@ -278,6 +306,7 @@ class Harness:
                    monitor: _Monitor, say) -> float:
         """Runs the processes of one run to the plant's end; returns the simulated seconds."""
         scenario, run = p.scenario, p.run
+        sim = scenario.clock == "sim"
         plant_log = _plant_log(log_path)
         deadline = time.monotonic() + scenario.wall_timeout
 
@@ -287,47 +316,68 @@ class Harness:
             return HarnessError(f"{p.scenario.name}/{run.name}: {what}: {child.name} {state}; its stderr "
                                 f"({child.stderr_path}):\n{child.stderr_tail(12)}")
 
-        # The logger is outside the lockstep: in sim clock mode it hears ~17 000
-        # messages per wall second while the plant and the daemon keep both
-        # cores busy, and LCM drops what it cannot dispatch in time (measured:
-        # 1-8 % of the messages). Under SCHED_FIFO (it only wakes for data) it
-        # keeps up and the log is complete; the kernel buffer is enlarged too.
-        # -q: its once-a-second summary line goes to a file on disk, and a stalled
-        # write of it stalls the logger (its drops were seen right then).
-        logger = sup.start("lcm-logger", [binaries["logger"], "-q", f"--lcm-url={_with_receive_buffer(url)}",
-                                          log_path], stop_signal=signal.SIGINT, fifo_priority=5)
-        if not wait_for_file(log_path, 10.0, alive=logger.running):
-            raise failed("the logger did not open its log", logger)
-        if not logger.realtime:
-            say("warning: lcm-logger runs without real-time priority (SCHED_FIFO not permitted): the "
-                "log may miss messages (metrics.json counts missing plant states)")
+        def wait_ready(child, line: str, timeout: float, what: str) -> None:
+            end = time.monotonic() + timeout
+            while line not in child.stderr():
+                if not child.running():
+                    raise failed(f"the {what} did not start", child)
+                if time.monotonic() > end:
+                    raise failed(f"the {what} did not report ready within {timeout:g} s", child)
+                time.sleep(0.01)
+
+        # The recorder. sim: softarm-recorder, in the lockstep (the plant waits
+        # for its ack of every clock), so nothing is in flight to it but one
+        # tick: the log is complete whatever the load. wall: lcm-logger (no
+        # lockstep to take part in); under SCHED_FIFO where permitted, -q (its
+        # once-a-second summary line on disk stalled it).
+        if sim:
+            recorder = sup.start("softarm-recorder", [binaries["recorder"], f"--lcm-url={_with_receive_buffer(url)}",
+                                                      "--output", log_path, "--ack"],
+                                 stop_signal=signal.SIGINT, fifo_priority=5)
+            wait_ready(recorder, "softarm-recorder: recording", 10.0, "recorder")
+        else:
+            recorder = sup.start("lcm-logger", [binaries["logger"], "-q", f"--lcm-url={_with_receive_buffer(url)}",
+                                                log_path], stop_signal=signal.SIGINT, fifo_priority=5)
+            if not wait_for_file(log_path, 10.0, alive=recorder.running):
+                raise failed("the logger did not open its log", recorder)
+            if not recorder.realtime:
+                say("warning: lcm-logger runs without real-time priority (SCHED_FIFO not permitted): the "
+                    "log may miss messages (metrics.json counts missing plant states)")
+        # Wall clock: the loop and the plant keep their deadlines on a busy
+        # machine under SCHED_FIFO (where permitted; the sim lockstep needs none).
         controller = sup.start("softarm-controller", [binaries["controller"], "--config", p.controller_config,
-                                                      "--clock", scenario.clock, "--lcm-url", url])
+                                                      "--clock", scenario.clock, "--lcm-url", url],
+                               fifo_priority=None if sim else 20)
         # It prints this line once its LCM subscriptions are made.
-        ready, ready_deadline = f"softarm-controller: {scenario.clock} clock", time.monotonic() + 15.0
-        while ready not in controller.stderr():
-            if not controller.running():
-                raise failed("the controller did not start", controller)
-            if time.monotonic() > ready_deadline:
-                raise failed("the controller did not report ready within 15 s", controller)
-            time.sleep(0.01)
+        wait_ready(controller, f"softarm-controller: {scenario.clock} clock", 15.0, "controller")
         # The plant also records what it publishes and the commands it applies
-        # (--log): a complete record of the truth, whatever the logger drops.
-        plant = sup.start("softarm-plant", [binaries["plant"], "--config", p.plant_config, "--clock",
-                                            scenario.clock, "--lcm-url", url, "--duration",
-                                            repr(scenario.duration), "--seed", str(run.seed),
-                                            "--expect-segments", str(p.n), "--log", plant_log])
+        # (--log): the reference the bus log is checked against.
+        plant_argv = [binaries["plant"], "--config", p.plant_config, "--clock", scenario.clock, "--lcm-url", url,
+                      "--duration", repr(scenario.duration), "--seed", str(run.seed), "--expect-segments",
+                      str(p.n), "--log", plant_log]
+        if sim:
+            schedule = write_task_schedule(p.directory / "tasks.lcmlog", p.messages)
+            plant_argv += ["--tasks", schedule, "--recorder"]
+        plant = sup.start("softarm-plant", plant_argv, fifo_priority=None if sim else 10)
         monitor.wall_start = time.monotonic()
-        say(f"started lcm-logger, softarm-controller and softarm-plant ({scenario.clock} clock, "
+        if not sim:
+            monitor.utime0 = int(time.time() * 1e6)
+        say(f"started {recorder.name}, softarm-controller and softarm-plant ({scenario.clock} clock, "
             f"{scenario.duration:g} s, seed {run.seed})")
-        pending = list(p.messages)
+        pending = [] if sim else list(p.messages)
+        labels = {t.message.id: t.label for t in p.messages}
         next_progress = self.progress_every
         wall0 = time.monotonic()
         while True:
             monitor.pump(0.02)
+            interrupt.check()
             now = monitor.now()
+            for task in monitor.clock_tasks:
+                if labels.get(task.id):
+                    say(f"t = {monitor.seconds(task.utime):6.2f} s  task {labels[task.id]}")
+            monitor.clock_tasks.clear()
             for tr in monitor.new_transitions:
-                say(f"t = {tr.utime * 1e-6:6.2f} s  {STATE_NAMES.get(tr.from_state, tr.from_state)} -> "
+                say(f"t = {monitor.seconds(tr.utime):6.2f} s  {STATE_NAMES.get(tr.from_state, tr.from_state)} -> "
                     f"{STATE_NAMES.get(tr.to_state, tr.to_state)} ({tr.reason})")
             monitor.new_transitions.clear()
             status = monitor.status
@@ -335,6 +385,7 @@ class Harness:
             while (pending and now is not None and now >= pending[0].at
                    and (estimate_ok or not _needs_estimate(pending[0]))):
                 task = pending.pop(0)
+                task.message.utime = int(time.time() * 1e6)  # on the daemon's (realtime) clock
                 monitor.publish("SOFTARM_TASK", task.message)
                 if task.label:
                     say(f"t = {now:6.2f} s  task {task.label}")
@@ -343,13 +394,14 @@ class Harness:
                 next_progress += self.progress_every
             if not plant.running():
                 break
-            for child in (controller, logger):
+            for child in (controller, recorder):
                 if not child.running():
                     raise failed("stopped during the run", child)
             if time.monotonic() > deadline:
                 raise HarnessError(f"{scenario.name}/{run.name}: wall timeout: {scenario.wall_timeout:g} s "
                                    f"passed at sim time {now} s of {scenario.duration:g} s "
                                    f"(scenario key wall_timeout)")
+        interrupt.check()  # the plant may have ended on the same signal: not a finished run
         rc = plant.returncode()
         if rc != 0:
             raise failed("the plant failed", plant)
@@ -359,16 +411,83 @@ class Harness:
             raise HarnessError(f"{scenario.name}/{run.name}: {len(pending)} task(s) never sent (the first: "
                                f"{pending[0].key} at {pending[0].at:g} s): the controller reported no fresh "
                                f"estimate (last status: {_status_line(monitor.status)})")
-        # The logger records asynchronously: let it write the last messages.
+        # The recorder writes asynchronously: let it write the last messages.
         _wait_settled(log_path, 0.15, 3.0)
         rc_controller = sup.stop("softarm-controller")
         _wait_settled(log_path, 0.1, 2.0)
-        sup.stop("lcm-logger")
+        rc_recorder = sup.stop(recorder.name)
         if rc_controller != 0:
             raise HarnessError(f"{scenario.name}/{run.name}: softarm-controller exited with {rc_controller} "
                                f"on SIGTERM:\n{controller.stderr_tail(12)}")
+        if sim and rc_recorder != 0:
+            raise failed("the recorder failed", recorder)
         say(f"done: {scenario.duration:g} s simulated in {wall:.1f} s wall")
-        return scenario.duration if scenario.clock == "sim" else sim_end
+        return scenario.duration if sim else sim_end
+
+
+def write_task_schedule(path: Path, tasks: Sequence[Any]) -> Path:
+    """The plant's --tasks file: each task_command_t at its scenario time (the
+    event's timestamp, µs), in time order."""
+    import lcm
+
+    log = lcm.EventLog(str(path), "w", overwrite=True)
+    try:
+        for t in tasks:
+            log.write_event(int(round(t.at * 1e6)), "SOFTARM_TASK", t.message.encode())
+    finally:
+        log.close()
+    return path
+
+
+# Channels the plant publishes (and records in its own log) in sim mode.
+_PLANT_CHANNELS = ("SOFTARM_SIM_CLOCK", "SOFTARM_MOCAP", "SOFTARM_CONTACT", "SOFTARM_PLANT_STATE")
+
+
+def check_complete(bus_log: Path, plant_log: Path) -> List[str]:
+    """What the bus log of a sim run lacks against the plant's own record: every
+    message the plant published (per channel, in order, byte for byte) and every
+    valve command it applied. Empty when complete."""
+    import lcm
+
+    def by_channel(path: Path) -> Dict[str, List[bytes]]:
+        out: Dict[str, List[bytes]] = {}
+        for e in lcm.EventLog(str(path), "r"):
+            out.setdefault(e.channel, []).append(e.data)
+        return out
+
+    bus, plant = by_channel(bus_log), by_channel(plant_log)
+    problems = []
+    for channel in _PLANT_CHANNELS:
+        sent = plant.get(channel, [])
+        heard = bus.get(channel, [])
+        if channel == "SOFTARM_SIM_CLOCK":
+            # A clock re-sent while unanswered is on the bus, not in the plant's log.
+            heard = [d for i, d in enumerate(heard) if i == 0 or d != heard[i - 1]]
+        if heard != sent:
+            lost = len(sent) - len(heard)
+            problems.append(f"{channel}: {len(heard)} messages on the bus, the plant published {len(sent)}"
+                            + (f" ({lost} missing)" if lost > 0 else " (payloads differ)"))
+    applied = plant.get("SOFTARM_VALVE_CMD", [])
+    commands = set(bus.get("SOFTARM_VALVE_CMD", []))
+    absent = sum(1 for c in applied if c not in commands)
+    if absent:
+        problems.append(f"SOFTARM_VALVE_CMD: {absent} of the {len(applied)} commands the plant applied are missing")
+    statuses = bus.get("SOFTARM_STATUS", [])
+    if not statuses:
+        problems.append("SOFTARM_STATUS: no status at all")
+    else:
+        # In sim the daemon publishes at exact multiples of its status period
+        # (the last status, at shutdown, may repeat a time): a longer gap is a loss.
+        from softarm.controller_status_t import controller_status_t
+
+        utimes = sorted({controller_status_t.decode(d).utime for d in statuses})
+        gaps = [b - a for a, b in zip(utimes, utimes[1:])]
+        if gaps:
+            period = min(gaps)
+            lost = sum(round(g / period) - 1 for g in gaps if g > 1.5 * period)
+            if lost:
+                problems.append(f"SOFTARM_STATUS: {lost} statuses missing (gaps in the {period} us grid)")
+    return problems
 
 
 def _plant_log(log_path: Path) -> Path:

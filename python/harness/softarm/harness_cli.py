@@ -60,10 +60,6 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-plots", action="store_true", help="metrics only")
 
 
-def _on_sigterm(_signum, _frame):
-    raise KeyboardInterrupt
-
-
 def _fail(code: int, message: str) -> int:
     print(f"softarm: {message}", file=sys.stderr)
     return code
@@ -79,24 +75,35 @@ def run(args: argparse.Namespace) -> int:
         from softarm.spy import run_spy
 
         return run_spy(args.lcm_url or DEFAULT_LCM_URL, print_only=args.print_command)
-    previous = signal.signal(signal.SIGTERM, _on_sigterm)
-    try:
-        if args.command == "demo":
-            from softarm.demo import run_demo
+    from softarm import interrupt
 
-            return run_demo(args.out, build=not args.no_build, network_mode=args.network,
-                            plots=not args.no_plots)
-        if args.command == "run":
-            return _run_scenario(args)
-        return _plot(args)
+    try:
+        with interrupt.handling():
+            return _dispatch(args)
     except (ScenarioError, MissingBinary, FileNotFoundError) as e:
         return _fail(2, str(e))
     except HarnessError as e:
+        if interrupt.interrupted():
+            return _fail(130, "interrupted: every process of the run was stopped")
         return _fail(3, str(e))
     except KeyboardInterrupt:
         return _fail(130, "interrupted: every process of the run was stopped")
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+
+
+def _dispatch(args: argparse.Namespace) -> int:
+    from softarm import interrupt
+
+    if args.command == "demo":
+        from softarm.demo import run_demo
+
+        code = run_demo(args.out, build=not args.no_build, network_mode=args.network,
+                        plots=not args.no_plots)
+    elif args.command == "run":
+        code = _run_scenario(args)
+    else:
+        code = _plot(args)
+    interrupt.check()  # a signal lost in a callback still ends as an interruption
+    return code
 
 
 def _run_scenario(args: argparse.Namespace) -> int:

@@ -1,8 +1,12 @@
-"""Reading a run's .lcmlog (lcm-logger's file) into arrays.
+"""Reading a run's .lcmlog (the recorder's file) into arrays.
 
 The events are read with the PyPI lcm runtime's EventLog and decoded with the
-generated softarm types. Times are the messages' own utimes (simulated time
-in sim clock mode) in seconds. Channel names are the default prefix's.
+generated softarm types. Times are seconds since the run's start: the
+messages' own utimes less the utime of the plant's first state (0 in sim clock
+mode, the realtime start in wall mode). Only what happened up to the plant's
+last state is the run: a wall-clock daemon that outlives the plant faults on
+stale mocap, and its statuses after that are not part of the experiment.
+Channel names are the default prefix's.
 """
 
 from __future__ import annotations
@@ -69,8 +73,11 @@ class RunLog:
     valve_seq: np.ndarray
     valve_mode: np.ndarray
     valve_pressures: np.ndarray
-    # SOFTARM_TASK: what the operator (harness) sent, with the log's receive time [s since start]
+    # The tasks: sent on SOFTARM_TASK (wall) or riding in SOFTARM_SIM_CLOCK (sim),
+    # with their stamp [s since start]
     tasks: List[Tuple[float, Any]] = field(default_factory=list)
+    utime0: int = 0  # the run's start on the messages' clock [µs]
+    statuses_after_end: int = 0  # statuses after the plant's last state (left out)
     missing_plant_states: int = 0  # gaps of the bus log (lcm-logger's)
     plant_log: Optional[str] = None  # where the truth and the applied commands came from
 
@@ -103,6 +110,7 @@ def read_log(path: "os.PathLike[str] | str", plant_log: "os.PathLike[str] | str 
 
     from softarm.controller_status_t import controller_status_t
     from softarm.plant_state_t import plant_state_t
+    from softarm.sim_clock_t import sim_clock_t
     from softarm.task_command_t import task_command_t
     from softarm.valve_command_t import valve_command_t
 
@@ -111,12 +119,10 @@ def read_log(path: "os.PathLike[str] | str", plant_log: "os.PathLike[str] | str 
         plant_log = plant_log_beside(path)
     counts: Counter = Counter()
     statuses, states, valves, tasks = [], [], [], []
-    first_timestamp = None
-    for event in lcm.EventLog(path, "r"):
+    clock_seqs = set()
+    for event in _events(path):
         channel = event.channel
         counts[channel] += 1
-        if first_timestamp is None:
-            first_timestamp = event.timestamp
         if channel == "SOFTARM_STATUS":
             statuses.append(controller_status_t.decode(event.data))
         elif channel == "SOFTARM_PLANT_STATE":
@@ -124,7 +130,13 @@ def read_log(path: "os.PathLike[str] | str", plant_log: "os.PathLike[str] | str 
         elif channel == "SOFTARM_VALVE_CMD":
             valves.append(valve_command_t.decode(event.data))
         elif channel == "SOFTARM_TASK":
-            tasks.append(((event.timestamp - first_timestamp) * 1e-6, task_command_t.decode(event.data)))
+            m = task_command_t.decode(event.data)
+            tasks.append((m.utime, m))
+        elif channel == "SOFTARM_SIM_CLOCK" and int.from_bytes(event.data[24:28], "big", signed=True) > 0:
+            clock = sim_clock_t.decode(event.data)  # decoded only when it carries tasks
+            if clock.seq not in clock_seqs:  # a re-sent clock carries the same tasks
+                clock_seqs.add(clock.seq)
+                tasks.extend((m.utime, m) for m in clock.tasks)
     bus_seqs = {s.seq for s in states}
     bus_missing = (max(bus_seqs) - min(bus_seqs) + 1 - len(bus_seqs)) if bus_seqs else 0
     if plant_log is not None:
@@ -155,15 +167,23 @@ def read_log(path: "os.PathLike[str] | str", plant_log: "os.PathLike[str] | str 
         cmd_by_seq.setdefault(v.seq, v)
     cmds = [cmd_by_seq[k] for k in sorted(cmd_by_seq)]
 
+    # The run: from the plant's first state to its last.
+    utime0, utime_end = int(truth[0].utime), int(truth[-1].utime)
+    after_end = [st for st in statuses if st.utime > utime_end]
+    statuses = [st for st in statuses if st.utime <= utime_end]
+    last_counters = dict(zip(statuses[-1].counter_names, statuses[-1].counter_values)) if statuses else {}
+    tasks = sorted((((u - utime0) * 1e-6, m) for u, m in tasks), key=lambda x: x[0])
+
     transitions: Dict[Tuple[int, int, int, str], Transition] = {}
     for st in statuses:
         for tr in st.transitions:
             key = (tr.utime, tr.from_state, tr.to_state, tr.reason)
             if key not in transitions:
-                transitions[key] = Transition(tr.utime * 1e-6, STATE_NAMES.get(tr.from_state, str(tr.from_state)),
+                if tr.utime > utime_end:
+                    continue
+                transitions[key] = Transition((tr.utime - utime0) * 1e-6, STATE_NAMES.get(tr.from_state, str(tr.from_state)),
                                               STATE_NAMES.get(tr.to_state, str(tr.to_state)), tr.reason)
     ordered = sorted(transitions.values(), key=lambda t: t.time)
-    last_counters = dict(zip(statuses[-1].counter_names, statuses[-1].counter_values)) if statuses else {}
 
     def arr(items, attr, width=None, dtype=float):
         if not items:
@@ -172,7 +192,7 @@ def read_log(path: "os.PathLike[str] | str", plant_log: "os.PathLike[str] | str 
 
     return RunLog(
         path=path, n=n, counts=dict(counts),
-        status_time=arr(statuses, "utime") * 1e-6,
+        status_time=(arr(statuses, "utime") - utime0) * 1e-6,
         state=arr(statuses, "state", dtype=int),
         task_mode=arr(statuses, "task_mode", dtype=int),
         q=arr(statuses, "q", n), q_ref=arr(statuses, "q_ref", n), tau=arr(statuses, "tau", n),
@@ -181,10 +201,22 @@ def read_log(path: "os.PathLike[str] | str", plant_log: "os.PathLike[str] | str 
         status_in_contact=arr(statuses, "in_contact", dtype=bool),
         fault_reasons=sorted({s.fault_reason for s in statuses if s.fault_reason}),
         transitions=ordered, last_counters=last_counters,
-        truth_time=arr(truth, "utime") * 1e-6, truth_seq=seqs,
+        truth_time=(arr(truth, "utime") - utime0) * 1e-6, truth_seq=seqs,
         truth_q=arr(truth, "q", n), truth_dq=arr(truth, "dq", n), tip=arr(truth, "tip", 3),
         contact_force=arr(truth, "contact_force", 2), in_contact=arr(truth, "in_contact", dtype=bool),
         penetration=arr(truth, "penetration"), chamber_pressures=arr(truth, "pressures", 2 * n),
-        valve_time=arr(cmds, "utime") * 1e-6, valve_seq=arr(cmds, "seq", dtype=np.int64),
+        valve_time=(arr(cmds, "utime") - utime0) * 1e-6, valve_seq=arr(cmds, "seq", dtype=np.int64),
         valve_mode=arr(cmds, "mode", dtype=int), valve_pressures=arr(cmds, "pressures", 2 * n),
-        tasks=tasks, missing_plant_states=missing, plant_log=os.fspath(plant_log) if plant_log else None)
+        tasks=tasks, missing_plant_states=missing, plant_log=os.fspath(plant_log) if plant_log else None,
+        utime0=utime0, statuses_after_end=len(after_end))
+
+
+def _events(path: str):
+    """The log's events; a torn last event (a log cut mid-write) ends the
+    iteration with a clear error rather than a partial message."""
+    import lcm
+
+    try:
+        yield from lcm.EventLog(path, "r")
+    except (IOError, ValueError) as e:
+        raise ValueError(f"{path}: the log is torn or truncated ({e})") from None

@@ -256,9 +256,12 @@ def check_acceptance(experiment: str, acceptance: Dict[str, Any], runs: Dict[str
                     f">= {acceptance['min_contact_fraction']:g}",
                     m["exploring_contact_fraction"] >= acceptance["min_contact_fraction"])
             if acceptance.get("keep_contact"):
-                kept = (m["contact_after_arrival"] == 1.0 and m["contact_lost_transitions"] == 0
-                        and m["final_state"] == "ARRIVED")
-                add("contact kept after ARRIVED", name, m["contact_after_arrival"], "= 1, no loss", kept)
+                # Three conditions, three checks: a failing one names its own value and limit.
+                add("in contact after ARRIVED (fraction)", name, m["contact_after_arrival"], "= 1",
+                    m["contact_after_arrival"] == 1.0)
+                add("contact lost (transitions)", name, m["contact_lost_transitions"], "= 0",
+                    m["contact_lost_transitions"] == 0)
+                add("final state", name, m["final_state"], "= ARRIVED", m["final_state"] == "ARRIVED")
             limit = acceptance.get("max_tangential_error", epsilon)
             if limit is not None:
                 add("final tangential error [m]", name, m["final_tangential_error"], f"<= {limit:g}",

@@ -20,7 +20,7 @@ from typing import Callable, Optional, Sequence
 __all__ = ["BINARIES", "MissingBinary", "binary", "build_dir", "ensure_built", "repo_root",
            "scenario_path"]
 
-BINARIES = ("softarm-plant", "softarm-controller")
+BINARIES = ("softarm-plant", "softarm-controller", "softarm-recorder")
 
 
 class MissingBinary(RuntimeError):

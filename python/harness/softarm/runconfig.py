@@ -159,11 +159,27 @@ def prepare_run(scenario: Scenario, run: Run, directory: Path) -> PreparedRun:
         if p.at > scenario.duration + 1e-9:
             raise ScenarioError(f"{source}: {p.key}: its pulses end at {p.at:g} s, after duration "
                                 f"{scenario.duration:g} s")
-    # utime orders the tasks for the daemon (an older utime is refused).
+    # Every task of the run has an id of its own (echoed by the daemon's status).
+    # utime: the task's time on the run's clock; the plant re-stamps it with
+    # the utime of the tick it rides in (sim), the harness with the realtime at
+    # sending (wall).
     for k, p in enumerate(prepared.messages):
-        p.message.utime = int(round(p.at * 1e6)) + k
+        p.message.id = k + 1
+        p.message.utime = int(round(p.at * 1e6))
+    # In sim a tick's tasks ride in its clock, at most MAX_TASKS_PER_TICK of them
+    # (the daemon's limit for one clock message).
+    per_tick: Dict[int, int] = {}
+    for p in prepared.messages:
+        tick = int(round(p.at * prepared.rate))
+        per_tick[tick] = per_tick.get(tick, 0) + 1
+        if per_tick[tick] > MAX_TASKS_PER_TICK:
+            raise ScenarioError(f"{source}: {p.key}: more than {MAX_TASKS_PER_TICK} tasks at {p.at:g} s "
+                                f"(one control period): spread them out")
     _check_with_controller(check, prepared, source)
     return prepared
+
+
+MAX_TASKS_PER_TICK = 8  # cpp/apps/controller/wire_format.hpp kMaxClockTasks
 
 
 def blank_task(mode: int):
@@ -172,6 +188,7 @@ def blank_task(mode: int):
 
     t = task_command_t()
     t.utime = 0
+    t.id = 0
     t.mode = mode
     t.reference = task_command_t.REFERENCE_CONSTANT
     t.num_segments = 0

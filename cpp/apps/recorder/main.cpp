@@ -1,0 +1,94 @@
+// softarm-recorder: records the bus into an LCM log, and in the sim lockstep
+// acknowledges every clock so the plant never runs ahead of the record.
+//
+//   softarm-recorder --lcm-url URL --output FILE.lcmlog [--ack] [--channel-prefix P]
+//
+// Prints "softarm-recorder: recording" on stderr once subscribed. SIGINT /
+// SIGTERM: handles what is already received, closes the log, exits 0.
+// Exit codes: 0 done, 1 a write or an ack failed, 2 bad arguments, 3 LCM failure.
+#include <poll.h>
+#include <signal.h>
+
+#include <CLI/CLI.hpp>
+#include <csignal>
+#include <cstdio>
+#include <string>
+
+#include "common/signals.hpp"
+#include "recorder.hpp"
+
+namespace {
+
+volatile std::sig_atomic_t g_stop = 0;
+void onSignal(int) { g_stop = 1; }
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"softarm-recorder: the bus into an LCM log; in sim mode part of the lockstep"};
+  std::string url = "udpm://239.255.76.67:7667?ttl=0", output, prefix = "SOFTARM_";
+  bool ack = false;
+  app.add_option("--lcm-url", url, "LCM URL");
+  app.add_option("--output", output, "the LCM log to write")->required();
+  app.add_flag("--ack", ack, "acknowledge every <prefix>SIM_CLOCK on <prefix>RECORDER_ACK (sim lockstep)");
+  app.add_option("--channel-prefix", prefix, "channel prefix");
+  app.set_version_flag("--version", "softarm-recorder " SOFTARM_VERSION);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+
+  struct sigaction action {};
+  action.sa_handler = onSignal;
+  sigemptyset(&action.sa_mask);
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+  const sigset_t wait_mask = softarm::apps::blockStopSignals();
+
+  lcm_t* lcm = lcm_create(url.c_str());
+  if (lcm == nullptr) {
+    std::fprintf(stderr, "softarm-recorder: cannot open LCM at %s\n", url.c_str());
+    return 3;
+  }
+  int code = 0;
+  try {
+    softarm::recorder::Recorder recorder(lcm, output, prefix, ack);
+    std::fprintf(stderr, "softarm-recorder: recording %s to %s%s\n", url.c_str(), output.c_str(),
+                 ack ? " (acknowledging clocks)" : "");
+    const int fd = lcm_get_fileno(lcm);
+    const auto handleReady = [&](int64_t timeout_ns) {
+      pollfd p{fd, POLLIN, 0};
+      const timespec ts{static_cast<time_t>(timeout_ns / 1000000000), static_cast<long>(timeout_ns % 1000000000)};
+      const int ready = ppoll(&p, 1, &ts, &wait_mask);
+      if (ready > 0 && (p.revents & POLLIN)) return lcm_handle(lcm) == 0 ? 1 : -1;
+      return 0;
+    };
+    int64_t since_flush = 0;
+    while (!g_stop) {
+      const int r = handleReady(100000000);
+      if (r < 0) {
+        std::fprintf(stderr, "softarm-recorder: LCM receive failed\n");
+        code = 3;
+        break;
+      }
+      // Without acks (wall mode) the log is flushed at least every ~100 ms of quiet or 1000 events.
+      if (r == 0 || ++since_flush >= 1000) {
+        recorder.flush();
+        since_flush = 0;
+      }
+    }
+    // What the kernel already holds is part of the run: take it before closing.
+    while (handleReady(0) > 0) {
+    }
+    recorder.flush();
+    std::fprintf(stderr, "softarm-recorder: %lld events recorded, %lld clocks acknowledged\n",
+                 static_cast<long long>(recorder.events()), static_cast<long long>(recorder.acks()));
+    if (recorder.failed() && code == 0) code = 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "softarm-recorder: %s\n", e.what());
+    code = 1;
+  }
+  lcm_destroy(lcm);
+  return code;
+}

@@ -1,0 +1,87 @@
+#include "recorder.hpp"
+
+#include <cstdio>
+#include <cstring>
+#include <stdexcept>
+#include <vector>
+
+#include "softarm/recorder_ack_t.hpp"
+#include "softarm/sim_clock_t.hpp"
+
+namespace softarm::recorder {
+namespace {
+
+// LCM's per-subscription queue between lcm_handle() calls: the lockstep keeps
+// it short, this only makes sure a burst outside it (a flood of tasks) is kept.
+constexpr int kQueueCapacity = 100000;
+
+int64_t bigEndian64(const uint8_t* p) {
+  uint64_t v = 0;
+  for (int i = 0; i < 8; ++i) v = (v << 8) | p[i];
+  return static_cast<int64_t>(v);
+}
+
+}  // namespace
+
+Recorder::Recorder(lcm_t* lcm, const std::string& path, const std::string& prefix, bool ack)
+    : lcm_(lcm), clock_channel_(prefix + "SIM_CLOCK"), ack_channel_(prefix + "RECORDER_ACK"), ack_(ack) {
+  log_ = lcm_eventlog_create(path.c_str(), "w");
+  if (log_ == nullptr) throw std::runtime_error("cannot create the log " + path + ": " + std::strerror(errno));
+  subscription_ = lcm_subscribe(lcm_, ".*", &Recorder::onMessage, this);
+  if (subscription_ == nullptr) {
+    lcm_eventlog_destroy(log_);
+    throw std::runtime_error("cannot subscribe to the bus");
+  }
+  lcm_subscription_set_queue_capacity(subscription_, kQueueCapacity);
+}
+
+Recorder::~Recorder() {
+  if (subscription_ != nullptr) lcm_unsubscribe(lcm_, subscription_);
+  if (log_ != nullptr) lcm_eventlog_destroy(log_);  // flushes and closes
+}
+
+void Recorder::onMessage(const lcm_recv_buf_t* rbuf, const char* channel, void* self) {
+  static_cast<Recorder*>(self)->record(rbuf, channel);
+}
+
+void Recorder::record(const lcm_recv_buf_t* rbuf, const char* channel) {
+  lcm_eventlog_event_t event{};
+  event.eventnum = events_;
+  event.timestamp = rbuf->recv_utime;
+  event.channellen = static_cast<int32_t>(std::strlen(channel));
+  event.datalen = static_cast<int32_t>(rbuf->data_size);
+  event.channel = const_cast<char*>(channel);
+  event.data = rbuf->data;
+  if (lcm_eventlog_write_event(log_, &event) != 0) {
+    if (!failed_) std::fprintf(stderr, "softarm-recorder: writing the log failed: %s\n", std::strerror(errno));
+    failed_ = true;
+    return;
+  }
+  ++events_;
+  if (ack_ && clock_channel_ == channel) acknowledge(rbuf);
+}
+
+// The clock's utime and seq follow its 8-byte fingerprint; a message on the
+// clock channel that is not a sim_clock_t is recorded but not acknowledged.
+void Recorder::acknowledge(const lcm_recv_buf_t* rbuf) {
+  const auto* p = static_cast<const uint8_t*>(rbuf->data);
+  if (rbuf->data_size < 24 || bigEndian64(p) != softarm::sim_clock_t::getHash()) return;
+  flush();  // "recorded" means in the file, not in a stdio buffer
+  softarm::recorder_ack_t ack{};
+  ack.utime = bigEndian64(p + 8);
+  ack.seq = bigEndian64(p + 16);
+  ack.events = events_;
+  uint8_t buffer[64];
+  const int size = ack.getEncodedSize();
+  if (size > static_cast<int>(sizeof buffer) || ack.encode(buffer, 0, size) != size ||
+      lcm_publish(lcm_, ack_channel_.c_str(), buffer, static_cast<unsigned int>(size)) != 0) {
+    if (!failed_) std::fprintf(stderr, "softarm-recorder: publishing %s failed\n", ack_channel_.c_str());
+    failed_ = true;
+    return;
+  }
+  ++acks_;
+}
+
+void Recorder::flush() { std::fflush(log_->f); }
+
+}  // namespace softarm::recorder
