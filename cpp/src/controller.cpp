@@ -128,7 +128,8 @@ Controller::Controller(const ControllerConfig& config)
       filter_(config.filter.omega_n, config.filter.zeta, 1.0 / config.rate),
       mapping_(config.actuation, 1.0 / config.rate),
       reference_(CurvatureReference::constant(Eigen::VectorXd::Zero(model_.n()))),
-      log_(kTransitionLog) {
+      log_(kTransitionLog),
+      mocap_timeout_us_(toMicroseconds(config.safety.mocap_timeout)) {
   const int n = model_.n();
   machines_.reserve(config.surfaces.size());
   for (const NamedSurface& s : config.surfaces) machines_.emplace_back(config.contact, s.surface);
@@ -162,6 +163,11 @@ void Controller::enterFault(int64_t now, const char* reason) {
   enter(now, ControllerState::kFault, reason);
 }
 
+// Stale once no frame was accepted for mocap_timeout (integer µs: exact).
+// The receipt is the tick that took the frame, up to one period after it
+// arrived, so a fault comes within mocap_timeout + one period of the arrival.
+bool Controller::mocapStale() const { return mocap_age_us_ >= mocap_timeout_us_; }
+
 bool Controller::needsMocap() const {
   return mode_ == TaskMode::kCurvature || mode_ == TaskMode::kImpedance;
 }
@@ -169,7 +175,7 @@ bool Controller::needsMocap() const {
 // A fault is over when its cause is: fresh mocap again (for the closed-loop
 // tasks) and a finite state estimate.
 bool Controller::faultCleared() const {
-  const bool fresh = estimator_.initialized() && status_.mocap_age <= config_.safety.mocap_timeout;
+  const bool fresh = estimator_.initialized() && !mocapStale();
   const bool finite = estimator_.q().allFinite() && estimator_.dq().allFinite();
   return fresh && finite;
 }
@@ -475,6 +481,7 @@ const ValveCommand& Controller::tick(int64_t now, const MocapFrame* mocap,
   estimator_.estimate(now);
   // From the receipt, not the stamp: no stamp can make the age negative.
   const InputReport& mocap_report = report(Input::kMocap);
+  mocap_age_us_ = mocap_report.seen ? now - mocap_report.last_receipt : INT64_MAX;
   status_.mocap_age = estimator_.initialized() && mocap_report.seen
                           ? 1e-6 * static_cast<double>(now - mocap_report.last_receipt)
                           : std::numeric_limits<double>::infinity();
@@ -484,7 +491,7 @@ const ValveCommand& Controller::tick(int64_t now, const MocapFrame* mocap,
   status_.contact_force = contact_.force;
 
   if (state_ != ControllerState::kFault && needsMocap()) {
-    if (status_.mocap_age > config_.safety.mocap_timeout) enterFault(now, "stale mocap");
+    if (mocapStale()) enterFault(now, "stale mocap");
     else if (!status_.q.allFinite() || !status_.dq.allFinite()) enterFault(now, "non-finite estimate");
   }
   if (state_ == ControllerState::kFault && config_.safety.recovery == FaultRecovery::kAutomatic &&

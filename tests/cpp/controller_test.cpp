@@ -213,9 +213,9 @@ TEST(ControllerSafety, StaleMocapFaultsVentsAndRecoversAutomatically) {
     const auto& t = loop.controller.transition(i);
     if (t.to == ControllerState::kFault) {
       found = true;
-      EXPECT_LE(t.utime - last_frame,
-                static_cast<int64_t>(c.safety.mocap_timeout * 1e6) + kPeriod);
-      EXPECT_GT(t.utime - last_frame, static_cast<int64_t>(c.safety.mocap_timeout * 1e6));
+      // Received (ingested) at the tick of its stamp here: no frame for
+      // mocap_timeout is stale, on the first tick at the timeout.
+      EXPECT_EQ(t.utime - last_frame, static_cast<int64_t>(c.safety.mocap_timeout * 1e6));
     }
   }
   EXPECT_TRUE(found);

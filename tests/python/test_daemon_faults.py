@@ -70,12 +70,12 @@ def test_stale_mocap_faults_vents_and_recovers_automatically(session):
     previous = driver.by_seq[fault.seq - 1]
     frame = fault.mocap_utime  # the last frame the estimate used
     assert frame == previous.mocap_utime > 0
-    # FAULT on the first tick past the timeout, measured from the receipt of
+    # FAULT on the first tick at the timeout, measured from the receipt of
     # that frame (the first tick whose command it is behind): within
     # mocap_timeout + one period (SPEC 3 "Time": no stamp can stretch it).
     receipt = min(c.utime for c in driver.by_seq.values() if c.mocap_utime == frame)
     assert previous.mode == V.MODE_CONTROL
-    assert previous.utime - receipt <= TIMEOUT_US < fault.utime - receipt <= TIMEOUT_US + PERIOD_US
+    assert previous.utime - receipt < TIMEOUT_US <= fault.utime - receipt < TIMEOUT_US + PERIOD_US
     # The safe action (vent): p_bias on every chamber, on every tick from then on.
     for c in commands[commands.index(fault):]:
         assert c.mode == V.MODE_VENT and list(c.pressures) == [P_BIAS] * (2 * N), (c.seq, c.mode, c.pressures)

@@ -142,11 +142,11 @@ def test_wall_clock_plant_killed_then_restarted(session):
     previous = by_seq[fault.seq - 1]
     frame = fault.mocap_utime
     assert previous.mode == V.MODE_CONTROL and previous.mocap_utime == frame
-    # The first tick past the timeout faults, the timeout measured from the
+    # The first tick at the timeout faults, the timeout measured from the
     # receipt of the last frame (the first tick whose command it is behind;
     # commands carry their tick's realtime).
     receipt = min(c.utime for c in session.commands if c.mocap_utime == frame)
-    assert previous.utime - receipt <= TIMEOUT_US < fault.utime - receipt
+    assert previous.utime - receipt < TIMEOUT_US <= fault.utime - receipt
     assert fault.seq - previous.seq == 1
     assert list(fault.pressures) == [P_BIAS] * (2 * N)
     status = session.wait_status(lambda s: s.state == S.STATE_FAULT, 2.0, "FAULT in status")

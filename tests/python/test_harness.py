@@ -196,7 +196,8 @@ def test_no_process_left_after_ctrl_c_in_the_harness(tmp_path):
     assert still_running(harness.started) == []
 
 
-def _start_cli(tmp_path, path):
+def _start_cli(tmp_path, path, until=" task "):
+    """`softarm run` of `path`, returned once it printed a line containing `until`."""
     proc = subprocess.Popen([sys.executable, "-u", "-m", "softarm.cli", "run", str(path), "--out",
                              str(tmp_path / "out"), "--no-plots"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
@@ -206,12 +207,12 @@ def _start_cli(tmp_path, path):
         if select.select([proc.stdout], [], [], 1.0)[0]:
             line = proc.stdout.readline()
             lines.append(line)
-            if " task " in line:
+            if until in line:
                 return proc, lines
         if proc.poll() is not None:
             break
     proc.kill()
-    pytest.fail(f"the run did not start: {lines} {proc.stderr.read()}")
+    pytest.fail(f"the run did not reach {until!r}: {lines} {proc.stderr.read()}")
 
 
 def _wait_none_left(marker: str, timeout: float):
@@ -224,11 +225,18 @@ def _wait_none_left(marker: str, timeout: float):
     return _processes_mentioning(marker)
 
 
-def test_cli_sigint_stops_every_process_and_exits_130(tmp_path):
+# At start-up (the network is up, the processes starting), running (a task was
+# taken), and once the plant is done (the evaluation follows): always 130, never
+# an evaluated truncated run.
+@pytest.mark.parametrize("moment, duration, sig", [("network:", 30.0, signal.SIGINT),
+                                                    (" task ", 30.0, signal.SIGINT),
+                                                    (" task ", 30.0, signal.SIGTERM),
+                                                    ("done:", 0.6, signal.SIGINT)])
+def test_cli_sigint_stops_every_process_and_exits_130(tmp_path, moment, duration, sig):
     require_binaries()
-    path = _scenario_copy(tmp_path, "surface_following", lambda d: _short(d, 30.0))
-    proc, _ = _start_cli(tmp_path, path)
-    os.kill(proc.pid, signal.SIGINT)
+    path = _scenario_copy(tmp_path, "surface_following", lambda d: _short(d, duration))
+    proc, _ = _start_cli(tmp_path, path, until=moment)
+    os.kill(proc.pid, sig)
     out, err = proc.communicate(timeout=30)
     assert proc.returncode == 130, (out, err)
     assert "interrupted: every process of the run was stopped" in err

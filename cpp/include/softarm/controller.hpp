@@ -19,7 +19,7 @@
 // mocap_timeout. Staleness is measured from the receipt (the `now` at which
 // the last frame was accepted), never from a stamp, so no stamp can make an
 // age negative: stale mocap faults within mocap_timeout plus one period of the
-// receipt of the last accepted frame. Each channel's report keeps its last
+// receipt of the last accepted frame (no frame for mocap_timeout is stale). Each channel's report keeps its last
 // rejection and the stamp-to-receipt offsets of what it accepted.
 #pragma once
 
@@ -210,6 +210,7 @@ class Controller {
   void stopTask(int64_t now, const char* reason);
   bool faultCleared() const;
   bool needsMocap() const;
+  bool mocapStale() const;
   // The stamp checks shared by every channel: nullptr, or the rejection
   // (counted and reported on `input`).
   const char* judgeStamp(Input input, int64_t stamp, int64_t now, double max_age, Counter future,
@@ -258,6 +259,8 @@ class Controller {
   ValveCommand command_;
   ControllerStatus status_;
   TransitionLog<ControllerTransition> log_;
+  int64_t mocap_timeout_us_;
+  int64_t mocap_age_us_ = INT64_MAX;  // since the receipt of the last accepted frame
 };
 
 }  // namespace softarm
