@@ -161,7 +161,8 @@ def test_forged_clocks_cannot_stall_or_desynchronise_the_lockstep(session):
     assert k["sim_clock.not_started"] == 1
     assert k["sim_clock.skipped_ahead"] >= 2 and k["sim_clock.stale"] >= 1
     assert k["sim_clock.period_mismatch"] == 1
-    assert status.utime == driver.utime - PERIOD_US
+    # One tick per real clock, none for a forged one: the tick count is the clock's.
+    assert status.tick == status.utime // PERIOD_US + 1
 
 
 def test_tasks_riding_in_the_clock_act_at_that_tick(session):
