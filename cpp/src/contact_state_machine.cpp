@@ -88,7 +88,6 @@ ContactStateMachine::ContactStateMachine(const ContactConfig& config, const Surf
 void ContactStateMachine::setTargets(const Eigen::Vector2d& x0, const Eigen::Vector2d& x_target) {
   config_.x0 = x0;
   config_.x_target = x_target;
-  explore_target_ = x_target - surface_.closest(x_target).normal * config_.delta;
   last_contact_point_ = x0;
   setApproach(x0);
 }
@@ -202,13 +201,17 @@ const ContactOutput& ContactStateMachine::update(double t, const Eigen::Vector2d
       out_.n_par.setZero();
       out_.n_perp.setZero();
       break;
-    case ContactState::kExploring:
-      out_.x_d = explore_target_;
-      if (x_finite) {
-        const SurfacePoint sp = surface_.closest(x);
-        out_.n_par = sp.tangent;
-        out_.n_perp = sp.normal;
-      }
+    case ContactState::kExploring: {
+      // Algorithm 1, lines 7-9, every tick: the frame at the current contact
+      // point (the surface point closest to x; the last contact point if x is
+      // not finite), and x_d from this tick's n_perp. The arrival test below
+      // then uses n_par, n_perp and x_d of one and the same point, so
+      // n_par^T (x - x_d) = n_par^T (x - x_t) exactly: delta presses, it
+      // never biases the tangential error.
+      const SurfacePoint sp = surface_.closest(x_finite ? x : last_contact_point_);
+      out_.n_par = sp.tangent;
+      out_.n_perp = sp.normal;
+      out_.x_d = config_.x_target - out_.n_perp * config_.delta;
       if (contact_ && x_finite) {
         const double error = out_.n_par.dot(x - out_.x_d);
         if (std::abs(error) > config_.epsilon) {
@@ -233,6 +236,7 @@ const ContactOutput& ContactStateMachine::update(double t, const Eigen::Vector2d
         settling_ = false;
       }
       break;
+    }
     case ContactState::kArrived:
       break;  // x_d, n_par, n_perp held from the arrival tick
   }

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <stdexcept>
@@ -110,7 +111,7 @@ TEST(ContactStateMachine, ApproachThenContactWithForceHysteresis) {
                    "contact detected");
   expectV2(out.n_perp, V2(0.0, 1.0));
   expectV2(out.n_par, V2(-1.0, 0.0));
-  expectV2(out.x_d, V2(0.6, -0.005));  // x_t - n_perp(x_t) delta
+  expectV2(out.x_d, V2(0.6, -0.005));  // x_t - n_perp delta
   expectV2(m.lastContactPoint(), V2(0.21, 0.0));
   // Between force_off and force_on: stays in contact; below force_off: off.
   out = m.update(0.9, V2(0.3, -0.001), V2(0.0, 0.021), true);
@@ -195,21 +196,23 @@ TEST(ContactStateMachine, ArrivesWithinEpsilonInContactAndHoldsReferences) {
   c.delta = 0.01;
   c.epsilon = 0.005;
   c.settle_time = 0.05;
-  const V2 x_d = c.x_target - c.delta * V2(std::cos(phi_t), std::sin(phi_t));
   ContactStateMachine m = exploring(c, disc, V2(0.0, -1.0), 0.1);
-  expectV2(m.output().x_d, x_d);
-  expectV2(m.exploreTarget(), x_d);
-  // Tangent at the tip, not at the target: at angle -pi/2 it is (1, 0).
+  // Frame at the tip, not at the target: at angle -pi/2 n_perp = (0, -1), n_par = (1, 0),
+  // and x_d = x_t - n_perp delta with that normal.
+  expectV2(m.output().n_perp, V2(0.0, -1.0));
   expectV2(m.output().n_par, V2(1.0, 0.0));
-  // On the unit circle at angle phi, n_par^T (x - x_d) = -(1 - delta) sin(phi_t - phi):
-  // 0.006 rad short of the target that is 0.00594 > epsilon, still exploring.
+  expectV2(m.output().x_d, c.x_target + V2(0.0, c.delta));
+  // On the unit circle at angle phi, n_par^T (x - x_d) = n_par^T (x - x_t) = sin(phi - phi_t)
+  // (delta drops out): 0.006 rad short of the target that is 0.0060 > epsilon.
   const double phi_far = phi_t - 0.0060;
   m.update(0.2, V2(std::cos(phi_far), std::sin(phi_far)), V2(0.0, 0.1), true);
   EXPECT_EQ(m.state(), ContactState::kExploring);
-  // Within epsilon but out of contact: no arrival.
+  expectV2(m.output().x_d, c.x_target - c.delta * V2(std::cos(phi_far), std::sin(phi_far)));
+  // Within epsilon (4 mm) but out of contact: no arrival.
   const double phi_near = phi_t - 0.0040;
   const V2 x_near(std::cos(phi_near), std::sin(phi_near));
   const V2 tangent_near(-std::sin(phi_near), std::cos(phi_near));
+  const V2 x_d = c.x_target - c.delta * x_near;  // Algorithm 1's x_d at x_near
   ASSERT_LE(std::abs(tangent_near.dot(x_near - x_d)), c.epsilon);
   m.update(0.3, x_near, kNoForce, true);
   EXPECT_EQ(m.state(), ContactState::kExploring);
@@ -286,9 +289,13 @@ TEST(ContactStateMachine, StartWithNewTargets) {
   const V2 xt = V2(0.35, 0.25) + 0.1 * V2(std::cos(at), std::sin(at));
   EXPECT_TRUE(m.start(2.0, x0, xt));
   expectV2(m.output().x_d, x0 - c.approach_delta * V2(std::cos(a0), std::sin(a0)));
-  expectV2(m.exploreTarget(), xt - c.delta * V2(std::cos(at), std::sin(at)));
   EXPECT_THROW(m.start(2.1, V2(NAN, 0.0), xt), softarm::InvalidParameter);
-  expectV2(m.exploreTarget(), xt - c.delta * V2(std::cos(at), std::sin(at)));  // unchanged
+  expectV2(m.config().x0, x0);  // unchanged
+  expectV2(m.config().x_target, xt);
+  // Contact at x0: exploring toward the new x_t, with the normal at the contact point.
+  m.update(2.2, x0, V2(0.0, 0.1), true);
+  ASSERT_EQ(m.state(), ContactState::kExploring);
+  expectV2(m.output().x_d, xt - c.delta * V2(std::cos(a0), std::sin(a0)));
 }
 
 TEST(ContactStateMachine, FaultStopAndRecovery) {
@@ -391,6 +398,167 @@ TEST(ContactStateMachine, RejectsBadConfigByName) {
   EXPECT_EQ(rejection([](ContactConfig& c) { c.force_off = -0.01; }), "force_off");
   EXPECT_EQ(rejection([](ContactConfig& c) { c.distance_on = 0.003; }), "distance_on");
   EXPECT_THROW(ContactStateMachine(floorConfig(), floorLine(), 0), softarm::InvalidParameter);
+}
+
+// ---- Algorithm 1 against an independent evaluation ----
+//
+// A tip path slides along a line and along a circle; every tick the machine's
+// x_d, n_par, n_perp and its arrival decision are compared with Algorithm 1
+// (lines 7-9) evaluated here from the closed-form contact frame of each
+// primitive at the point closest to x (written from the primitive's definition,
+// not through Surface): n_perp the outward unit normal, n_par = n_perp rotated
+// by +90 degrees, x_d = x_t - n_perp delta, EXPLORING while the tangential
+// error |n_par^T (x - x_d)| of the same tick exceeds epsilon or the tip is out
+// of contact, then ARRIVED (settle_time = 0: the notes' first crossing), with
+// x_d, n_par, n_perp held from the arrival tick.
+
+V2 rot90(const V2& v) { return V2(-v.y(), v.x()); }
+
+// For ASSERT_TRUE, so a wrong reference stops the run at its first tick.
+::testing::AssertionResult nearV2(const char* what, const V2& got, const V2& want) {
+  if ((got - want).lpNorm<Eigen::Infinity>() <= 1e-12) return ::testing::AssertionSuccess();
+  return ::testing::AssertionFailure() << what << " = (" << got.x() << ", " << got.y()
+                                       << "), Algorithm 1 gives (" << want.x() << ", "
+                                       << want.y() << ")";
+}
+
+struct ClosedForm {
+  std::function<V2(const V2&)> normal;  // outward unit normal at the point closest to x
+  std::function<V2(double)> point;      // surface point of path parameter s
+};
+
+// Line through a and b; outward on the left of a -> b; s = arc length from a.
+ClosedForm lineClosedForm(const V2& a, const V2& b) {
+  const V2 d = (b - a) / (b - a).norm();
+  const V2 n = rot90(d);
+  return {[n](const V2&) { return n; }, [a, d](double s) { V2 p = a + s * d; return p; }};
+}
+
+// Disc of center c and radius r; s = polar angle.
+ClosedForm circleClosedForm(const V2& c, double r) {
+  return {[c](const V2& x) { V2 n = (x - c) / (x - c).norm(); return n; },
+          [c, r](double s) { V2 p = c + r * V2(std::cos(s), std::sin(s)); return p; }};
+}
+
+struct IndependentRun {
+  int arrival_tick = -1;     // first tick the machine was expected in ARRIVED
+  int target_normal_early = 0;  // in-contact ticks before it on which the
+                                // target-normal variant would already arrive
+};
+
+// 200 approach ticks toward x0 (out of contact), then a slide from s0 to s_t
+// that slows down quadratically (ends at s_t with zero speed after
+// slide_ticks), pressed 0.5..1.5 mm into the obstacle, with a 100-tick lift-off
+// 2 mm outside (no force, shorter than contact_lost_time) in the middle, then
+// 500 ticks at s_t.
+// (void, with the result through `run`: gtest's ASSERT_* return from the function.)
+void checkAgainstIndependentEvaluation(const Surface& surface, const ClosedForm& cf, double s0,
+                                       double s_t, const ContactConfig& base, const char* label,
+                                       IndependentRun& run) {
+  ContactConfig c = base;
+  c.x0 = cf.point(s0);
+  c.x_target = cf.point(s_t);
+  c.settle_time = 0.0;
+  ContactStateMachine m(c, surface);
+  const double dt = 1e-3;
+  m.start(0.0);
+  const V2 press(0.0, 0.1);  // |f| = 0.1 N >= force_on
+  const int approach_ticks = 200, slide_ticks = 4000, lift_from = 1500, lift_to = 1600;
+  const int total = approach_ticks + slide_ticks + 500;
+  const V2 n_x0 = cf.normal(c.x0);
+  const V2 target_normal = cf.normal(c.x_target);
+  run = IndependentRun{};
+  V2 held_xd, held_par, held_perp;
+  bool in_contact_seen = false;
+  for (int k = 1; k <= total; ++k) {
+    const double t = k * dt;
+    SCOPED_TRACE(std::string(label) + ", tick " + std::to_string(k));
+    if (k <= approach_ticks) {
+      // Toward x0 from 3 cm outside, no force: APPROACHING toward x0 pushed in.
+      const V2 x = c.x0 + n_x0 * (0.03 * (1.0 - double(k) / approach_ticks) + 0.001);
+      const auto& out = m.update(t, x, kNoForce, true);
+      ASSERT_EQ(m.state(), ContactState::kApproaching);
+      expectV2(out.x_d, c.x0 - n_x0 * c.approach_delta);
+      expectV2(out.n_par, V2::Zero());
+      expectV2(out.n_perp, V2::Zero());
+      continue;
+    }
+    const int j = k - approach_ticks;  // 1..
+    const double u = std::max(0.0, 1.0 - double(j) / slide_ticks);
+    const double s = s_t + (s0 - s_t) * u * u;
+    const bool lifted = j >= lift_from && j < lift_to;
+    const double depth = lifted ? -0.002 : 0.001 + 0.0005 * std::sin(0.013 * j);
+    const V2 on_surface = cf.point(s);
+    const V2 x = on_surface - depth * cf.normal(on_surface);
+    const auto& out = m.update(t, x, lifted ? kNoForce : press, true);
+    EXPECT_EQ(out.in_contact, !lifted);
+    if (!lifted) in_contact_seen = true;
+    if (run.arrival_tick < 0) {
+      // Algorithm 1, lines 7-9, at the contact point of this tick.
+      const V2 n_perp = cf.normal(x);
+      const V2 n_par = rot90(n_perp);
+      const V2 x_d = c.x_target - n_perp * c.delta;
+      ASSERT_TRUE(nearV2("n_perp", out.n_perp, n_perp));
+      ASSERT_TRUE(nearV2("n_par", out.n_par, n_par));
+      ASSERT_TRUE(nearV2("x_d", out.x_d, x_d));
+      const bool arrive = !lifted && std::abs(n_par.dot(x - x_d)) <= c.epsilon;
+      // The variant with the normal at the target, x_d = x_t - n_perp(x_t) delta.
+      const V2 x_d_target = c.x_target - target_normal * c.delta;
+      if (!arrive && !lifted && std::abs(n_par.dot(x - x_d_target)) <= c.epsilon) {
+        ++run.target_normal_early;
+      }
+      if (arrive) {
+        run.arrival_tick = k;
+        held_xd = x_d;
+        held_par = n_par;
+        held_perp = n_perp;
+      }
+      ASSERT_EQ(m.state(), in_contact_seen ? (arrive ? ContactState::kArrived
+                                                     : ContactState::kExploring)
+                                           : ContactState::kApproaching);
+      EXPECT_EQ(out.exploring, m.state() == ContactState::kExploring);
+    } else {
+      ASSERT_EQ(m.state(), ContactState::kArrived);
+      ASSERT_TRUE(nearV2("held x_d", out.x_d, held_xd));
+      ASSERT_TRUE(nearV2("held n_par", out.n_par, held_par));
+      ASSERT_TRUE(nearV2("held n_perp", out.n_perp, held_perp));
+      EXPECT_FALSE(out.exploring);
+    }
+  }
+  EXPECT_GT(run.arrival_tick, approach_ticks + lift_to) << label;
+}
+
+ContactConfig independentConfig() {
+  ContactConfig c;
+  c.delta = 0.02;  // large, so a normal read at the wrong point shows in x_d
+  c.approach_delta = 0.012;
+  c.epsilon = 0.005;
+  c.contact_lost_time = 0.2;
+  return c;
+}
+
+TEST(ContactStateMachine, Algorithm1OnALineMatchesAnIndependentEvaluation) {
+  // A tilted line (outward: left of a -> b), sliding 10 cm from s = 0.3 to 0.2.
+  const V2 a(0.55, 0.05), b(0.25, 0.21);
+  IndependentRun run;
+  checkAgainstIndependentEvaluation(Surface::line(a, b), lineClosedForm(a, b), 0.3, 0.2,
+                                    independentConfig(), "line", run);
+  EXPECT_GT(run.arrival_tick, 0);
+}
+
+TEST(ContactStateMachine, Algorithm1OnACircleMatchesAnIndependentEvaluation) {
+  // The shipped circle, from -45 deg round its underside to -100 deg.
+  const V2 center(0.35, 0.25);
+  const double r = 0.1;
+  IndependentRun run;
+  checkAgainstIndependentEvaluation(Surface::circle(center, r), circleClosedForm(center, r),
+                                    -M_PI / 4.0, -100.0 * M_PI / 180.0, independentConfig(),
+                                    "circle", run);
+  EXPECT_GT(run.arrival_tick, 0);
+  // The path discriminates: a machine that evaluated the arrival test with the
+  // normal at the target (x_d = x_t - n_perp(x_t) delta against n_par at the tip)
+  // would have arrived on these earlier in-contact ticks.
+  EXPECT_GT(run.target_normal_early, 10);
 }
 
 // ---- YAML: surfaces and contact ----

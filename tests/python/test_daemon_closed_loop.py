@@ -145,15 +145,20 @@ def test_impedance_surface_following_arrives(session, tmp_path):
     assert np.mean([m.in_contact for m in exploring]) >= 0.9, "contact kept while exploring"
     assert max(m.penetration for m in truth) <= 0.005, "penetration at most 5 mm"
 
-    # At the end, from the plant's true tip: the tangential error to the
-    # exploring target x_t − n⊥(x_t) δ is within ε, and the tip is next to x_t.
+    # At the end, from the plant's true tip: Algorithm 1's tangential error
+    # n∥ᵀ(x − x_d), x_d = x_t − n⊥ δ with n∥, n⊥ at the tip (so it is n∥ᵀ(x − x_t)),
+    # is within ε, and the tip is next to x_t.
     x_t = np.array(cfg["controller.contact.x_target"])
     delta, eps = cfg["controller.contact.delta"], cfg["controller.contact.epsilon"]
-    n_t = (x_t - center) / np.linalg.norm(x_t - center)
-    explore_target = x_t - n_t * delta
     tip = np.array(truth[-1].tip[:2])
     normal = (tip - center) / np.linalg.norm(tip - center)
     tangent = np.array([-normal[1], normal[0]])
-    assert abs(tangent @ (tip - explore_target)) <= eps, (tip, explore_target)
+    x_d = x_t - normal * delta
+    assert abs(tangent @ (tip - x_d)) <= eps, (tip, x_d)
+    # The set point the daemon holds is Algorithm 1's of its arrival tick, x_t − n⊥ δ with the
+    # outward unit normal at the contact point of that tick, a few millimetres from the final tip.
+    n_held = (x_t - np.array(final.x_d)) / delta
+    assert np.linalg.norm(n_held) == pytest.approx(1.0, abs=1e-9), final.x_d
+    assert np.linalg.norm(n_held - normal) <= 0.05, (n_held, normal)
     assert np.linalg.norm(tip - x_t) <= 0.01, (tip, x_t)
     assert truth[-1].in_contact

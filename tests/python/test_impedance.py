@@ -287,7 +287,9 @@ def run_surface_following(surface, obstacle, x0, x_t, t_max):
         transitions=[(tr.to_state, tr.reason) for tr in sm.transitions],
         contact_fraction=exploring_in_contact / max(exploring, 1),
         max_penetration=max_penetration,
-        tangential_error=abs(tangent @ (x - sm.explore_target)),
+        # Algorithm 1's arrival quantity at the end: with x_d = x_t − n⊥ δ and n∥, n⊥ both
+        # read at the tip, n∥ᵀ(x − x_d) = n∥ᵀ(x − x_t).
+        tangential_error=abs(tangent @ (x - np.asarray(x_t))),
         distance_to_target=np.linalg.norm(x - np.asarray(x_t)),
         exploring_ticks=exploring,
     )

@@ -180,7 +180,8 @@ def test_surface_metrics_recomputed_from_the_raw_log(surface, run):
     assert r.metrics["max_penetration"] == pytest.approx(penetration, abs=1e-15)
     assert penetration <= 0.005
 
-    # The final tangential error, from the geometry written out here.
+    # The final tangential error, from the geometry written out here: Algorithm 1's
+    # x_d = x_t − n⊥ δ with n⊥ (and n∥) at the contact point, the tip's closest surface point.
     task = next(task_command_t.decode(d) for c, d in raw_events(r.log) if c == "SOFTARM_TASK")
     spec = surfaces[run]
     tip = np.array(truth[-1].tip[:2])
@@ -188,15 +189,16 @@ def test_surface_metrics_recomputed_from_the_raw_log(surface, run):
         center = np.array(spec["center"])
         x_t = np.array(contact["x_target"]) if not any(task.x_target) else np.array(task.x_target)
         outward = (tip - center) / np.linalg.norm(tip - center)
-        tangent = np.array([-outward[1], outward[0]])
-        n_target = (x_t - center) / np.linalg.norm(x_t - center)
     else:
         a, b = np.array(spec["a"]), np.array(spec["b"])
-        tangent = (b - a) / np.linalg.norm(b - a)
-        n_target = np.array([-tangent[1], tangent[0]])  # outward: left of a -> b
+        d = (b - a) / np.linalg.norm(b - a)
+        outward = np.array([-d[1], d[0]])  # left of a -> b
         x_t = np.array(task.x_target)
-    x_d = x_t - n_target * delta  # Algorithm 1's set point while exploring
+    tangent = np.array([-outward[1], outward[0]])
+    x_d = x_t - outward * delta
     error = abs(tangent @ (tip - x_d))
+    # The metrics take the controller's x_d, held since its arrival tick (normal read at the
+    # contact point of that tick): the same up to delta times the angle the tip moved since.
     assert r.metrics["final_tangential_error"] == pytest.approx(error, abs=2e-4), \
         "x_d of the metrics is the controller's; it must be Algorithm 1's x_t − n⊥ δ"
     assert error <= epsilon

@@ -13,18 +13,30 @@
 //   IDLE, FAULT:  x_d = x (no Cartesian pull), n_par = n_perp = 0.
 //   APPROACHING:  n_par = n_perp = 0, x_d = a - n_perp(a) approach_delta with
 //                 a = x0, or the last contact point after a lost contact.
-//   EXPLORING:    n_par, n_perp from the surface at the point closest to x
-//                 (every tick); x_d = x_t - n_perp(x_t) delta.
+//   EXPLORING:    Algorithm 1, lines 7-9, every tick: n_par, n_perp read at the
+//                 current contact point, x_d = x_t - n_perp delta with that n_perp.
 //   ARRIVED:      x_d held, n_par / n_perp frozen at their arrival values so the
 //                 integral the law accumulated keeps acting (it is no longer
 //                 integrated: exploring == false).
 //
 // Choices the notes leave open:
-// - n_perp in x_d = x_t - n_perp delta is the outward normal at the surface
-//   point closest to x_t (x_t is meant to lie on the surface; projecting makes
-//   the reference well defined if it is slightly off). It is fixed for the task,
-//   so x_d does not move while the tip slides. delta > 0 puts x_d inside the
-//   obstacle, so the spring keeps the tip pressed on the surface at the target.
+// - The contact point is the surface point closest to the measured tip x
+//   (readParallel/PerpendicularDirection of SPEC 3), also on ticks without
+//   contact while the lost-contact timer runs (the tip is next to the surface
+//   and the frame stays continuous); with a non-finite x, the last contact
+//   point. x_t is used as given (it is meant to lie on the surface).
+// - Why the normal at the contact point and not at x_t: the arrival test then
+//   takes n_par, n_perp and x_d of the same point, and since n_par ⊥ n_perp,
+//   n_par^T (x - x_d) = n_par^T (x - x_t): delta presses the tip on, it does
+//   not bias the tangential error, and the law's spring and integral pull
+//   tangentially toward x_t itself. With the normal at x_t (x_d fixed for the
+//   task) a curved surface tilts the two frames apart by the angle Δφ between
+//   x and x_t: x_d is off Algorithm 1's by 2 delta sin(Δφ/2) and the test by
+//   delta sin Δφ (4.6 and 4.1 mm at the start of the shipped circle's slide,
+//   delta = 5 mm, Δφ = 55°). That variant is not offered.
+// - The notes' while-condition reads the n_par and x_d of the previous pass;
+//   here each tick reads the frame first and tests with it, so the decision
+//   and the references published with it belong to the same tip position.
 // - approach_delta: x_0 lies on the surface, and an impedance spring that pulls
 //   exactly to a surface point reaches it only asymptotically with zero force
 //   (and, with model mismatch, may stop short), so a force sensor would never
@@ -125,8 +137,6 @@ class ContactStateMachine {
   const Eigen::Vector2d& approachPoint() const { return approach_point_; }
   // Surface point closest to x at the last in-contact tick while exploring or arrived.
   const Eigen::Vector2d& lastContactPoint() const { return last_contact_point_; }
-  // x_d of the exploring phase, x_t - n_perp(x_t) delta.
-  const Eigen::Vector2d& exploreTarget() const { return explore_target_; }
 
   // Transition log: the newest transitionsKept() (<= capacity) are kept,
   // transition(0) is the oldest kept, transition(transitionsKept() - 1) the
@@ -155,7 +165,6 @@ class ContactStateMachine {
   double settle_error_ = 0.0;  // tangential error at settle_since_
   Eigen::Vector2d approach_point_ = Eigen::Vector2d::Zero();
   Eigen::Vector2d approach_target_ = Eigen::Vector2d::Zero();  // x_d while approaching
-  Eigen::Vector2d explore_target_ = Eigen::Vector2d::Zero();
   Eigen::Vector2d last_contact_point_ = Eigen::Vector2d::Zero();
   TransitionLog<ContactTransition> log_;
 };

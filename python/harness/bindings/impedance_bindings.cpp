@@ -264,8 +264,6 @@ ARRIVED, FAULT. update() returns the references for the impedance law.)doc")
                              [](const ContactStateMachine& s) { return s.approachPoint(); })
       .def_property_readonly("last_contact_point",
                              [](const ContactStateMachine& s) { return s.lastContactPoint(); })
-      .def_property_readonly("explore_target",
-                             [](const ContactStateMachine& s) { return s.exploreTarget(); })
       .def_property_readonly("config", &ContactStateMachine::config)
       .def_property_readonly("surface", &ContactStateMachine::surface)
       .def_property_readonly("transition_count", &ContactStateMachine::transitionCount)
