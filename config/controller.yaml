@@ -56,7 +56,8 @@ controller:
     approach_delta: 0.012    # approach aims this far inside the surface, so the spring reaches it [m]
     epsilon: 0.005           # arrival tolerance along n∥ [m]
     settle_time: 0.5         # ... held in contact this long [s]
-    settle_speed: 0.005      # ... with the tip slower than this [m/s]
+    settle_speed: 0.002      # ... with the tip slower than this [m/s]: ARRIVED freezes the
+                             # integral, and what a still-sliding tip needed of it carries it on
     contact_lost_time: 0.2   # [s]
     force_on: 0.05           # |f| hysteresis [N]
     force_off: 0.02

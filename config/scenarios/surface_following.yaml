@@ -17,11 +17,25 @@ plant: ../plant.yaml
 clock: sim
 duration: 10.0
 seed: 1
-# The shipped Cartesian damping D_c = 5 N s/m was tuned against an ideal
-# torque source; through the torque filter, the valves and the pressure
-# limits the full loop needs D_c = 1 N s/m (see tests/python/test_daemon_closed_loop.py).
+# Gains of this experiment (the shipped controller.yaml: K_c = 20 N/m, D_c = 1 N s/m).
+# The plant's elastic mismatch (stiffness +20 %, actuator gain -10 %) needs ~0.9 N
+# along the surface at x_t, which only the tangential integral supplies; it winds
+# up over the slide and ARRIVED freezes it (SPEC 3: it integrates only while
+# EXPLORING). Whatever part of it the tip was still sliding against at arrival
+# (the contact's friction, 0.2 x ~0.8 N, regularised: any force creeps) then
+# pushes the tip on along the surface until the spring takes it up, F / K_c:
+# with K_c = 20 N/m the circle crept ~1 mm/s past x_t for the rest of the run
+# (4.7 mm at 10 s, 7 mm at 14 s). A stiffer tangential spring, K_x = 40 N/m (the
+# tangent at both targets is close to x), halves that and damps the slow
+# creep-friction mode of the integral loop; with it the tip arrives from the
+# near side and creeps toward x_t. K_y stays 20 N/m: both approaches run mainly
+# along +y into the obstacle and a stiffer y spring hits it harder (5-7 mm
+# penetration at K_y = 30-40). D_c = 1.5 N s/m takes the impact down further and
+# is still far from the valve limit cycle that D_c = 5 N s/m drives (D_c = 5 was
+# tuned against an ideal torque source; see tests/python/test_daemon_closed_loop.py).
 controller_overrides:
-  controller.impedance.damping: [1.0, 1.0]
+  controller.impedance.stiffness: [40.0, 20.0]
+  controller.impedance.damping: [1.5, 1.5]
 runs:
   - name: circle
     plant_surfaces: [circle]

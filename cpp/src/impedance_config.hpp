@@ -29,7 +29,7 @@
 //       approach_delta: 0.012
 //       epsilon: 0.005
 //       settle_time: 0.5
-//       settle_speed: 0.005
+//       settle_speed: 0.002
 //       contact_lost_time: 0.2
 //       force_on: 0.05
 //       force_off: 0.02

@@ -101,13 +101,15 @@ def test_curvature_integral_removes_the_offset(session):
 
 # ---- impedance (surface following) -----------------------------------------------------------
 # The shipped plant (config/plant.yaml: its circle is the controller's, contact
-# k_n = 2000 N/m) and the shipped controller config with one change: the
-# Cartesian damping D_c = 5 N s/m, chosen against the in-process plant of
+# k_n = 2000 N/m) and the shipped controller config with the gains of
+# config/scenarios/surface_following.yaml (its comment says why): the Cartesian
+# damping D_c = 5 N s/m, chosen against the in-process plant of
 # test_impedance.py (which applies any torque, has no valves, no mocap and no
 # torque filter), drives the real actuation into its pressure limits and a
-# limit cycle that never reaches the surface; D_c = 1 N s/m is what the full
-# loop needs.
-IMPEDANCE_EDITS = {"controller.impedance.damping": "[1.0, 1.0]"}
+# limit cycle that never reaches the surface; D_c = 1.5 N s/m with K_c =
+# diag(40, 20) N/m is what the full loop needs to hold the target well inside ε.
+IMPEDANCE_EDITS = {"controller.impedance.damping": "[1.5, 1.5]",
+                   "controller.impedance.stiffness": "[40.0, 20.0]"}
 
 
 def test_impedance_surface_following_arrives(session, tmp_path):
@@ -147,14 +149,15 @@ def test_impedance_surface_following_arrives(session, tmp_path):
 
     # At the end, from the plant's true tip: Algorithm 1's tangential error
     # n∥ᵀ(x − x_d), x_d = x_t − n⊥ δ with n∥, n⊥ at the tip (so it is n∥ᵀ(x − x_t)),
-    # is within ε, and the tip is next to x_t.
+    # is well within ε (half of it: a check that passes by a few percent is one change of
+    # machine or seed from failing), and the tip is next to x_t.
     x_t = np.array(cfg["controller.contact.x_target"])
     delta, eps = cfg["controller.contact.delta"], cfg["controller.contact.epsilon"]
     tip = np.array(truth[-1].tip[:2])
     normal = (tip - center) / np.linalg.norm(tip - center)
     tangent = np.array([-normal[1], normal[0]])
     x_d = x_t - normal * delta
-    assert abs(tangent @ (tip - x_d)) <= eps, (tip, x_d)
+    assert abs(tangent @ (tip - x_d)) <= 0.5 * eps, (tip, x_d)
     # The set point the daemon holds is Algorithm 1's of its arrival tick, x_t − n⊥ δ with the
     # outward unit normal at the contact point of that tick, a few millimetres from the final tip.
     n_held = (x_t - np.array(final.x_d)) / delta

@@ -201,7 +201,9 @@ def test_surface_metrics_recomputed_from_the_raw_log(surface, run):
     # contact point of that tick): the same up to delta times the angle the tip moved since.
     assert r.metrics["final_tangential_error"] == pytest.approx(error, abs=2e-4), \
         "x_d of the metrics is the controller's; it must be Algorithm 1's x_t − n⊥ δ"
-    assert error <= epsilon
+    # Well inside ε, not just inside: a check that passes by a few percent is one change
+    # of machine or seed from failing.
+    assert error <= 0.5 * epsilon
     assert np.linalg.norm(tip - x_t) <= 2 * epsilon
 
 

@@ -78,7 +78,7 @@ struct ContactConfig {
   double approach_delta = 0.012;     // approach target pushed this far inside [m], >= 0
   double epsilon = 0.005;            // arrival tolerance on |n_par^T (x - x_d)| [m], > 0
   double settle_time = 0.5;          // within epsilon this long before ARRIVED [s], >= 0
-  double settle_speed = 0.005;       // max mean tangential speed over settle_time [m/s], > 0
+  double settle_speed = 0.002;       // max mean tangential speed over settle_time [m/s], > 0
   double contact_lost_time = 0.2;    // [s], >= 0
   ContactSource source = ContactSource::kForceSensor;
   double force_on = 0.05, force_off = 0.02;        // |f| hysteresis [N], force_off <= force_on
