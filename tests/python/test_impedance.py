@@ -178,6 +178,55 @@ def test_state_machine_bindings():
     assert sm.clear_fault(1.5) and sm.state == softarm.ContactState.IDLE
 
 
+@pytest.mark.parametrize("surface_kind", ["line", "circle"])
+def test_state_machine_is_algorithm1_every_tick(surface_kind):
+    """Through the bindings: a tip sliding along the surface (pressed 0.5..1.5 mm in), each
+    tick's x_d, n∥, n⊥ and arrival against Algorithm 1 lines 7-9 written here from the
+    primitive's closed form at the point closest to x (not through softarm.Surface)."""
+    delta, eps = 0.02, 0.005
+    if surface_kind == "line":
+        a, b = np.array([0.55, 0.05]), np.array([0.25, 0.21])
+        d = (b - a) / np.linalg.norm(b - a)
+        normal_at = lambda x: np.array([-d[1], d[0]])  # noqa: E731  (outward: left of a -> b)
+        point_at = lambda s: a + s * d  # noqa: E731
+        s0, s_t = 0.3, 0.2
+        surface = softarm.Surface.line(a, b)
+    else:
+        c, r = np.array([0.35, 0.25]), 0.1
+        normal_at = lambda x: (x - c) / np.linalg.norm(x - c)  # noqa: E731
+        point_at = lambda s: c + r * np.array([np.cos(s), np.sin(s)])  # noqa: E731
+        s0, s_t = -np.pi / 4, np.radians(-100.0)
+        surface = softarm.Surface.circle(c, r)
+    x0, x_t = point_at(s0), point_at(s_t)
+    sm = softarm.ContactStateMachine(softarm.ContactConfig(
+        x0, x_t, delta=delta, epsilon=eps, settle_time=0.0, approach_delta=0.012), surface)
+    sm.start(0.0)
+    held = None
+    ticks = 4000
+    for k in range(1, ticks + 500):
+        u = max(0.0, 1.0 - k / ticks)
+        on = point_at(s_t + (s0 - s_t) * u * u)
+        x = on - (0.001 + 0.0005 * np.sin(0.013 * k)) * normal_at(on)
+        out = sm.update(1e-3 * k, x, [0.0, 0.1], True)
+        if held is None:
+            n_perp = normal_at(x)
+            n_par = np.array([-n_perp[1], n_perp[0]])
+            x_d = x_t - n_perp * delta
+            np.testing.assert_allclose(out.n_perp, n_perp, atol=1e-12, err_msg=f"tick {k}")
+            np.testing.assert_allclose(out.n_par, n_par, atol=1e-12, err_msg=f"tick {k}")
+            np.testing.assert_allclose(out.x_d, x_d, atol=1e-12, err_msg=f"tick {k}")
+            arrive = abs(n_par @ (x - x_d)) <= eps
+            expected = softarm.ContactState.ARRIVED if arrive else softarm.ContactState.EXPLORING
+            assert sm.state == expected, f"tick {k}"
+            if arrive:
+                held = (x_d, n_par)
+        else:
+            assert sm.state == softarm.ContactState.ARRIVED
+            np.testing.assert_allclose(out.x_d, held[0], atol=1e-12)
+            np.testing.assert_allclose(out.n_par, held[1], atol=1e-12)
+    assert held is not None
+
+
 # ---- closed loop -----------------------------------------------------------------
 #
 # The plant is the bindings' forward dynamics of a "true" arm (stiffness +20 %,

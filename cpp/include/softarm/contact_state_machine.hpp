@@ -52,7 +52,11 @@
 //   differentiation). settle_time = 0 gives the notes' first crossing.
 //   ARRIVED freezes the integral the law accumulated; arriving while the tip
 //   still slides through the tolerance band (its integral wound up by the
-//   slide) would lock in a force that carries it on past the target.
+//   slide) would lock in a force that carries it on past the target: whatever
+//   the tip was still sliding against (friction) stays in the frozen integral
+//   and moves the tip on by about that force / K_c. In the shipped surface
+//   scenario settle_speed = 5 mm/s let the circle arrive at ~3 mm/s and creep
+//   ~1 mm/s past x_t afterwards; the default is 2 mm/s.
 //
 // update() never allocates; transitions go to a preallocated ring buffer.
 #pragma once
