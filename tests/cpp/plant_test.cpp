@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -195,6 +196,62 @@ TEST(Plant, LinearSolversAgree) {
   EXPECT_NEAR(static_cast<double>(sa.steps), static_cast<double>(sb.steps), 0.03 * sb.steps);
   EXPECT_NEAR(static_cast<double>(sa.newton_iterations), static_cast<double>(sb.newton_iterations),
               0.03 * sb.newton_iterations);
+}
+
+// The tightest tolerances the config accepts: pressure steps on a five-segment
+// arm at rest (each a kink in p(t) that the method's history carries, and
+// which at atol <= 1e-11 used to end in CV_ERR_FAILURE at h = 1e-9), then the
+// tip pressed into a wall and released. The run completes, and its trajectory
+// agrees with the same run at rtol = 1e-10, atol = 1e-11 to what those allow;
+// the events agree to the root finder's precision. (Independent references at
+// these tolerances: tests/python/test_plant_integration.py.)
+std::string fiveSegments(const std::string& tolerances) {
+  return "robot: {segments: 5, lengths: 0.1, masses: 0.05, stiffness: 0.4, damping: 0.03, "
+         "actuator_gain: 0.004}\n"
+         "surfaces: [{type: line, a: [1.0, 0.1], b: [0.0, 0.1]}]\n"
+         "plant:\n  period: 0.001\n  integrator: " + tolerances + "\n";
+}
+
+TEST(Plant, TightestTolerancesThroughPressureStepsAndContact) {
+  Plant tight(parse(fiveSegments("{rtol: 1.0e-12, atol: 1.0e-12}")));
+  Plant reference(parse(fiveSegments("{rtol: 1.0e-10, atol: 1.0e-11}")));
+  // From rest: a step of every segment at 0.1 s, of the first alone the other
+  // way at 0.5 s, a large one of every segment at 1 s that presses the tip into
+  // the wall, then 50 ms steps until 1.5 s.
+  auto command = [](int k) {
+    Eigen::VectorXd p = Eigen::VectorXd::Constant(10, 50.0);
+    auto set = [&p](int i, double dp) {
+      p[2 * i] = 50.0 + 0.5 * dp;
+      p[2 * i + 1] = 50.0 - 0.5 * dp;
+    };
+    for (int i = 0; i < 5; ++i) {
+      if (k >= 1000) set(i, 60.0 - 10.0 * ((k - 1000) / 50 % 3));
+      else if (k >= 500) set(i, i == 0 ? -40.0 : 0.0);
+      else if (k >= 100) set(i, 40.0);
+    }
+    return p;
+  };
+  double worst_q = 0.0, moved = 0.0;
+  std::vector<double> events_tight, events_reference;
+  softarm::plant::ContactEvent e;
+  for (int k = 0; k < 1500; ++k) {
+    const Eigen::VectorXd p = command(k);
+    tight.setCommand(p);
+    reference.setCommand(p);
+    ASSERT_NO_THROW(tight.advanceTo((k + 1) * 1000000)) << "at t = " << (k + 1) << " ms";
+    reference.advanceTo((k + 1) * 1000000);
+    worst_q = std::max(worst_q, (tight.truth().q - reference.truth().q).cwiseAbs().maxCoeff());
+    moved = std::max(moved, tight.truth().q.cwiseAbs().maxCoeff());
+    while (tight.popEvent(e)) events_tight.push_back(e.time);
+    while (reference.popEvent(e)) events_reference.push_back(e.time);
+  }
+  EXPECT_GT(moved, 0.3);  // not a trivial run
+  EXPECT_LT(worst_q, 1e-8);
+  ASSERT_GE(events_tight.size(), 2u);  // contact made and broken
+  ASSERT_EQ(events_tight.size(), events_reference.size());
+  for (size_t i = 0; i < events_tight.size(); ++i) EXPECT_NEAR(events_tight[i], events_reference[i], 1e-9);
+  std::printf("tight run: %ld steps, %ld restarts (%ld after command changes)\n",
+              tight.stats().steps, tight.stats().restarts, tight.stats().command_restarts);
 }
 
 TEST(Plant, SteadyStateDoesNotAllocate) {

@@ -78,6 +78,8 @@ CvodeIntegrator::CvodeIntegrator(PlantDynamics& dynamics, const IntegratorSettin
     if (LS == nullptr) throw std::runtime_error("CVODE: cannot allocate the dense linear solver");
   }
   solver_ = LS;
+  saved_jacobian_ = SUNMatClone(A);
+  if (saved_jacobian_ == nullptr) throw std::runtime_error("CVODE: cannot allocate the saved Jacobian");
   check(CVodeSetLinearSolver(cvode_, LS, A), "CVodeSetLinearSolver");
   check(CVodeSetJacFn(cvode_, jacobianCallback), "CVodeSetJacFn");
   weights_ = N_VNew_Serial(size, ctx);
@@ -96,6 +98,7 @@ CvodeIntegrator::~CvodeIntegrator() {
   if (cvode_ != nullptr) CVodeFree(&cvode_);
   if (solver_ != nullptr) SUNLinSolFree(static_cast<SUNLinearSolver>(solver_));
   if (matrix_ != nullptr) SUNMatDestroy(static_cast<SUNMatrix>(matrix_));
+  if (saved_jacobian_ != nullptr) SUNMatDestroy(static_cast<SUNMatrix>(saved_jacobian_));
   if (y_ != nullptr) N_VDestroy(static_cast<N_Vector>(y_));
   if (weights_ != nullptr) N_VDestroy(static_cast<N_Vector>(weights_));
   if (context_ != nullptr) {
@@ -115,7 +118,7 @@ const double* CvodeIntegrator::y() const {
   return N_VGetArrayPointer(static_cast<N_Vector>(y_));
 }
 
-CvodeIntegrator::Result CvodeIntegrator::advance(double t_stop) {
+CvodeIntegrator::Result CvodeIntegrator::advance(double t_stop, bool report_step_failure) {
   // A target within rounding of the current time (e.g. right after an event
   // located there) is reached already; CVODE would reject it as too close.
   const double too_close = 8.0 * std::numeric_limits<double>::epsilon() * std::max(1.0, std::fabs(t_));
@@ -123,6 +126,10 @@ CvodeIntegrator::Result CvodeIntegrator::advance(double t_stop) {
   check(CVodeSetStopTime(cvode_, t_stop), "CVodeSetStopTime");
   sunrealtype t_reached = t_;
   const int flag = CVode(cvode_, t_stop, static_cast<N_Vector>(y_), &t_reached, CV_NORMAL);
+  if (report_step_failure && (flag == CV_ERR_FAILURE || flag == CV_CONV_FAILURE)) {
+    t_ = t_reached;  // CVODE returns the solution at the last step it completed
+    return Result::kStepFailed;
+  }
   check(flag, "CVode");
   t_ = t_reached;
   if (flag == CV_ROOT_RETURN) {
@@ -140,6 +147,11 @@ int CvodeIntegrator::jacobian(double t, N_Vector y, N_Vector fy, SUNMatrix J, N_
   // column with the increments of CVODE's own difference-quotient Jacobian,
   // into the work vectors CVODE passes (its version allocates a vector header
   // per evaluation, and it cannot fill the structured matrix).
+  if (reuse_saved_) {  // right after a restart that left df/dy unchanged
+    reuse_saved_ = false;
+    ++jacobian_reuses_;
+    return SUNMatCopy(static_cast<SUNMatrix>(saved_jacobian_), J);
+  }
   const int size = dynamics_.stateSize(), n = dynamics_.n();
   const bool structured = isSecondOrderMatrix(J);
   if (structured) {
@@ -176,10 +188,11 @@ int CvodeIntegrator::jacobian(double t, N_Vector y, N_Vector fy, SUNMatrix J, N_
     }
   }
   ++jacobian_evaluations_;
+  saved_valid_ = SUNMatCopy(J, static_cast<SUNMatrix>(saved_jacobian_)) == 0;
   return 0;
 }
 
-void CvodeIntegrator::restart() {
+void CvodeIntegrator::restart(bool keep_jacobian) {
   // CVodeReInit zeroes CVODE's counters: keep the totals.
   const IntegratorStats before = stats();
   accumulated_ = before;
@@ -188,6 +201,8 @@ void CvodeIntegrator::restart() {
     dynamics_.rootDirections(root_directions_.data());
     check(CVodeSetRootDirection(cvode_, root_directions_.data()), "CVodeSetRootDirection");
   }
+  reuse_saved_ = keep_jacobian && saved_valid_;
+  if (!keep_jacobian) saved_valid_ = false;  // new modes: new df/dy
   ++restarts_;
 }
 
@@ -214,6 +229,7 @@ IntegratorStats CvodeIntegrator::totals() const {
   s.rhs_evaluations += jacobian_evaluations_ * dynamics_.stateSize();
   s.jacobian_evaluations = jacobian_evaluations_;
   s.restarts = restarts_;
+  s.jacobian_reuses = jacobian_reuses_;
   return s;
 }
 

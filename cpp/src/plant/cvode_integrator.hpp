@@ -25,12 +25,14 @@ struct IntegratorStats {
   long error_test_failures = 0;
   long newton_iterations = 0;
   long linear_setups = 0;          // factorisations of I - gamma J
-  long restarts = 0;               // re-initialisations at contact events
+  long restarts = 0;               // re-initialisations (contact events, command changes)
+  long jacobian_reuses = 0;        // Newton matrices of a restart built on the last Jacobian
 };
 
 class CvodeIntegrator {
  public:
-  enum class Result { kReached, kRoot };
+  // kStepFailed: only when advance() is asked to report it (see there).
+  enum class Result { kReached, kRoot, kStepFailed };
 
   // Integration starts at (t0, y0); the dynamics' modes must be set already.
   CvodeIntegrator(PlantDynamics& dynamics, const IntegratorSettings& settings, double t0,
@@ -41,12 +43,18 @@ class CvodeIntegrator {
 
   // Integrates toward t_stop (never past it) and stops early at a root; then
   // rootsFound() tells which functions crossed. Throws std::runtime_error with
-  // CVODE's message on an integration failure.
-  Result advance(double t_stop);
+  // CVODE's message on an integration failure -- except, with
+  // report_step_failure, when the error test or the Newton iteration failed
+  // repeatedly: then it returns kStepFailed with t(), y() where CVODE got to
+  // (its last completed step), from which a restart() may continue.
+  Result advance(double t_stop, bool report_step_failure = false);
 
-  // Restarts the method at the current (t, y) after the modes changed: a new
-  // BDF history, the new root directions.
-  void restart();
+  // Restarts the method at the current (t, y) after the modes or the input
+  // changed: a new BDF history, the new root directions. keep_jacobian: the
+  // change leaves df/dy as it was (a new held input enters f additively), so
+  // the restarted method's first Newton matrix may use the last Jacobian
+  // instead of a new one (a Newton failure with it still gets a fresh one).
+  void restart(bool keep_jacobian = false);
 
   double t() const { return t_; }
   const double* y() const;
@@ -69,11 +77,15 @@ class CvodeIntegrator {
   void* solver_ = nullptr;   // SUNLinearSolver
   void* cvode_ = nullptr;
   void* weights_ = nullptr;  // N_Vector for CVodeGetErrWeights
+  void* saved_jacobian_ = nullptr;  // SUNMatrix: the last Jacobian evaluated
+  bool saved_valid_ = false;
+  bool reuse_saved_ = false;        // the next Jacobian call copies saved_jacobian_
   double t_ = 0.0;
   std::vector<int> roots_found_;
   std::vector<int> root_directions_;
   long restarts_ = 0;
   long jacobian_evaluations_ = 0;  // all of the run (not reset by restarts)
+  long jacobian_reuses_ = 0;       // Jacobian calls answered by the saved one
   IntegratorStats stats() const;  // CVODE's own counters, summed over restarts
   IntegratorStats accumulated_;  // CVODE's counters of the runs before the last restart
   mutable std::string last_error_;

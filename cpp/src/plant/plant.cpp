@@ -70,7 +70,7 @@ struct Plant::Impl {
     const double target = seconds(t_ns);
     int events_here = 0;
     double last_event_time = -1.0;
-    while (integrator->advance(target) == CvodeIntegrator::Result::kRoot) {
+    while (advance(target) == CvodeIntegrator::Result::kRoot) {
       const double t = integrator->t();
       events_here = t == last_event_time ? events_here + 1 : 0;
       last_event_time = t;
@@ -81,9 +81,33 @@ struct Plant::Impl {
       event_count += static_cast<uint64_t>(
           dynamics.applyRoots(t, integrator->rootsFound(), events));
       integrator->restart();
+      input_changed = false;  // a fresh history
     }
     now_ns = t_ns;
     outputs_ns = -1;
+  }
+
+  // One integrator advance toward `target`. A change of the held command puts
+  // a kink in p(t) (dp/dt jumps; p, q, dq stay continuous) at a stop time: the
+  // method carries its step size and BDF history across it, and the error test
+  // sees the kink and cuts the step. At the default tolerances that is cheap
+  // and accurate (a restart at every command would cost 3-4x at 1 kHz
+  // commands); at tight ones (atol <= 1e-11, say) the cuts can run into
+  // CVODE's limit of error-test failures per step before the step is small
+  // enough. Then, and only then, the method is restarted where CVODE got to
+  // (a fresh history and a first step from its own estimate) and the advance
+  // retried: once, and only while a command change lies in the history (since
+  // the last restart); any other failure is an error.
+  CvodeIntegrator::Result advance(double target) {
+    // input_changed: a kink lies in the method's history (since its last restart).
+    const CvodeIntegrator::Result r = integrator->advance(target, input_changed);
+    if (r != CvodeIntegrator::Result::kStepFailed) return r;
+    input_changed = false;
+    // The input enters f additively: df/dy is unchanged, and the restarted
+    // method starts on the last Jacobian.
+    integrator->restart(/*keep_jacobian=*/true);
+    ++command_restarts;
+    return integrator->advance(target);
   }
 
   // Geometry, tip pose and contact outputs at now_ns, once per stop.
@@ -129,6 +153,8 @@ struct Plant::Impl {
   size_t events_read = 0;
   uint64_t event_count = 0;
   int64_t now_ns = 0;
+  long command_restarts = 0;
+  bool input_changed = false;  // the held command changed since the method's last restart
   int64_t mocap_index = 0, contact_index = 0;
   int64_t next_mocap_ns = 0, next_contact_ns = 0;
   ContactOutputs contact_outputs;  // at outputs_ns
@@ -152,8 +178,9 @@ int64_t Plant::nowNs() const { return impl_->now_ns; }
 const PlantDynamics& Plant::dynamics() const { return impl_->dynamics; }
 
 void Plant::setCommand(const Eigen::Ref<const Eigen::VectorXd>& pressures) {
-  impl_->dynamics.setCommand(seconds(impl_->now_ns), pressures);
-  impl_->truth_ns = -1;
+  Impl& s = *impl_;
+  if (s.dynamics.setCommand(seconds(s.now_ns), pressures)) s.input_changed = true;
+  s.truth_ns = -1;
 }
 
 void Plant::advanceTo(int64_t t_ns) {
@@ -238,6 +265,7 @@ PlantStats Plant::stats() const {
   s.newton_iterations = i.newton_iterations;
   s.linear_setups = i.linear_setups;
   s.restarts = i.restarts;
+  s.command_restarts = impl_->command_restarts;
   s.contact_events = impl_->event_count;
   s.mocap_captured = impl_->mocap.captured();
   s.mocap_dropped = impl_->mocap.dropped();

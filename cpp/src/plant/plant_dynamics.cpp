@@ -60,13 +60,13 @@ PlantDynamics::PlantDynamics(const PlantConfig& config)
   pairs_.assign(pair_frame_.size(), PairState{});
 }
 
-void PlantDynamics::setCommand(double t, const Eigen::Ref<const Eigen::VectorXd>& pressures) {
+bool PlantDynamics::setCommand(double t, const Eigen::Ref<const Eigen::VectorXd>& pressures) {
   if (pressures.size() != 2 * n_) {
     throw std::invalid_argument("valve command has " + std::to_string(pressures.size()) +
                                 " chambers, the plant has " + std::to_string(2 * n_));
   }
   if (!pressures.allFinite()) throw std::invalid_argument("valve command is not finite");
-  valves_.command(t, pressures);
+  return valves_.command(t, pressures);
 }
 
 void PlantDynamics::evaluate(const double* y, bool with_friction) {

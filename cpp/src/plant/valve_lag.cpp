@@ -17,12 +17,15 @@ ValveLag::ValveLag(const PressureLimits& limits, const Eigen::VectorXd& time_con
   p_start_ = u_;
 }
 
-void ValveLag::command(double t, const Eigen::Ref<const Eigen::VectorXd>& u) {
+bool ValveLag::command(double t, const Eigen::Ref<const Eigen::VectorXd>& u) {
   pressuresAt(t, scratch_);
   p_start_ = scratch_;
   t_start_ = t;
-  u_ = u;
-  clampChamberPressures(limits_, u_);
+  scratch_ = u;  // same size: no allocation
+  clampChamberPressures(limits_, scratch_);
+  const bool changed = scratch_ != u_;
+  u_.swap(scratch_);  // swaps the buffers; scratch_ is only scratch
+  return changed;
 }
 
 void ValveLag::pressuresAt(double t, Eigen::Ref<Eigen::VectorXd> out) const {

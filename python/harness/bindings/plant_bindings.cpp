@@ -179,6 +179,7 @@ py::dict simulate(const std::string& config, bool config_is_text, const py::obje
   s["jacobian_evaluations"] = stats.jacobian_evaluations;
   s["root_evaluations"] = stats.root_evaluations;
   s["restarts"] = stats.restarts;
+  s["command_restarts"] = stats.command_restarts;
   s["contact_events"] = stats.contact_events;
   s["mocap_captured"] = stats.mocap_captured;
   s["mocap_dropped"] = stats.mocap_dropped;

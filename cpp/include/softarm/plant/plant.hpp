@@ -6,7 +6,9 @@
 // Time is kept in integer nanoseconds at every stop (command updates, sensor
 // samples, the caller's periods), so sample times are exact multiples and two
 // runs stop at bit-identical times; contact events fall between stops at the
-// times CVODE's root finder locates, and the method restarts there.
+// times CVODE's root finder locates, and the method restarts there. It restarts
+// as well after a change of the held valve command when the step across that
+// kink fails repeatedly (see Plant::setCommand).
 //
 // Use: setCommand() (held from now), advanceTo(t), then drain the outputs whose
 // publish time has come (popMocap/popContact/popEvent) and read truth(). The
@@ -44,7 +46,8 @@ struct PlantStats {
   long error_test_failures = 0;
   long newton_iterations = 0;
   long linear_setups = 0;
-  long restarts = 0;  // at contact events
+  long restarts = 0;          // of the integration method: at contact events and command changes
+  long command_restarts = 0;  // of those, after a command change the method could not step across
   uint64_t contact_events = 0;
   uint64_t mocap_captured = 0, mocap_dropped = 0, mocap_occluded = 0;
 };
@@ -64,6 +67,9 @@ class Plant {
 
   // The valve command from now on (2n finite pressures, clamped into the
   // valve range); std::invalid_argument for a wrong size or a non-finite entry.
+  // A command that changes the held one puts a kink in p(t); when the first
+  // advance after it fails CVODE's error test repeatedly (tight tolerances),
+  // the method is restarted there and the advance retried (plant.cpp).
   void setCommand(const Eigen::Ref<const Eigen::VectorXd>& pressures);
 
   // Integrates to t_ns (>= nowNs(); std::invalid_argument otherwise), taking

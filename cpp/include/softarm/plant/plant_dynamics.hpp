@@ -80,8 +80,9 @@ class PlantDynamics {
 
   // The valve command held from time t on, clamped into [p_min, p_max] (2n
   // entries, finite; std::invalid_argument otherwise). t is not before the
-  // last command's. Never allocates.
-  void setCommand(double t, const Eigen::Ref<const Eigen::VectorXd>& pressures);
+  // last command's. Never allocates. Returns whether the held command changed
+  // (then the right-hand side's time derivative jumps at t).
+  bool setCommand(double t, const Eigen::Ref<const Eigen::VectorXd>& pressures);
   const Eigen::VectorXd& command() const { return valves_.command(); }
   void pressuresAt(double t, Eigen::Ref<Eigen::VectorXd> out) const { valves_.pressuresAt(t, out); }
 

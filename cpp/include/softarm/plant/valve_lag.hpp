@@ -26,7 +26,9 @@ class ValveLag {
 
   // A new command from time t on (clamped into the limits; the pressures stay
   // continuous). The caller checks size and finiteness. Never allocates.
-  void command(double t, const Eigen::Ref<const Eigen::VectorXd>& u);
+  // Returns whether the held (clamped) command changed: if it did, dp/dt jumps
+  // at t (p itself stays continuous).
+  bool command(double t, const Eigen::Ref<const Eigen::VectorXd>& u);
 
   // p(t) for t >= the last update's time, into out (2n). Never allocates.
   void pressuresAt(double t, Eigen::Ref<Eigen::VectorXd> out) const;
