@@ -112,6 +112,26 @@ robot:
   EXPECT_DOUBLE_EQ(c.model.gravity[1], -9.81);
 }
 
+// `softarm identify` writes the robot section and, beside it, a top-level
+// `identification` section (intervals, convergence; `converged: false` when
+// written with --force from an unconverged fit). The loader reads `robot`
+// alone; the note never makes the file unloadable, while an unknown key inside
+// `robot` still does.
+TEST(RobotConfig, AnIdentificationNoteBesideTheRobotIsIgnored) {
+  const std::string robot =
+      "robot:\n  segments: 2\n  lengths: 0.1\n  masses: 0.05\n  stiffness: [0.41, 0.39]\n"
+      "  damping: 0.03\n  actuator_gain: 0.004\n";
+  const std::string note =
+      "identification:\n  converged: false            # stopped: budget\n"
+      "  simulations: 120\n  stiffness_ci95: [[0.3, 0.3], [0.5, 0.5]]\n"
+      "  interval_method: \"linearised\"\n";
+  const auto c = softarm::loadRobotConfig(writeTemp("robot_identified.yaml",
+                                                    "# NOT CONVERGED\n" + robot + "\n" + note));
+  EXPECT_DOUBLE_EQ(c.model.stiffness[0], 0.41);
+  EXPECT_DOUBLE_EQ(c.model.stiffness[1], 0.39);
+  EXPECT_EQ(configErrorKey(robot + "  converged: false\n"), "robot.converged");
+}
+
 TEST(RobotConfig, ErrorsNameTheKey) {
   const std::string ok =
       "robot:\n  segments: 2\n  lengths: 0.1\n  masses: 0.05\n  stiffness: 0.4\n"

@@ -471,8 +471,10 @@ def test_a_record_the_model_cannot_explain_is_not_written(tmp_path, plant_sectio
     captured = capsys.readouterr()
     assert "does not explain the record" in captured.err and "POOR FIT" in captured.out
     assert not out.exists()
+    # --force writes it, and the exit code still says it is not a clean result.
     assert cli_main(["identify", str(log), "--config", str(known), "--out", str(out), "--quiet",
-                     "--force"]) == 0
+                     "--force"]) == 3
+    assert "written anyway" in capsys.readouterr().err
     assert softarm.load_robot_config(str(out))["segments"] == N
 
 

@@ -38,13 +38,13 @@ DQ0 = [0.0, 1.0, -1.0]
 
 
 def plant_config(robot, period=0.001, friction=None, surfaces=None, contact=None, q0=None, dq0=None,
-                 time_constant=0.02):
+                 time_constant=0.02, tolerances=(1e-10, 1e-12)):
     plant = {
         "period": period,
         "seed": 4,
         "initial": {"q": q0 if q0 is not None else 0.0, "dq": dq0 if dq0 is not None else 0.0,
                     "pressures": 50.0},
-        "integrator": {"rtol": 1e-10, "atol": 1e-12},
+        "integrator": {"rtol": tolerances[0], "atol": tolerances[1]},
         "valves": {"time_constant": time_constant, "p_min": 0.0, "p_max": 150.0},
         "friction": friction or {"viscous": 0.0, "coulomb": 0.0},
     }
@@ -61,12 +61,12 @@ def model_of(robot):
                          gravity=robot["gravity"], inertias=robot["inertias"], base=robot["base"])
 
 
-def reference(robot, rows, t_eval, q0, dq0):
+def reference(robot, rows, t_eval, q0, dq0, time_constants=TIME_CONSTANTS):
     """DOP853 on [q, dq, p] with the valve lag as an ODE, piecewise between rows."""
     model = model_of(robot)
     n = model.n
     alpha = np.array(robot["actuator_gain"])
-    T = np.array(TIME_CONSTANTS)
+    T = np.broadcast_to(np.array(time_constants, dtype=float), (2 * n,))
     y = np.concatenate([q0, dq0, np.full(2 * n, 50.0)])
     times = [r[0] for r in rows] + [t_eval[-1]]
     out = np.empty((len(t_eval), 4 * n))
@@ -103,6 +103,38 @@ def test_cvode_trajectory_matches_solve_ivp(case):
     assert np.max(np.abs(sim.pressures - ref[:, 2 * n:])) < 1e-8
     # The motion is not trivial: it moved far from the start.
     assert np.max(np.abs(sim.q - sim.q[0])) > 0.3
+
+
+# Three segments of the nominal arm (light: its fast modes make the step
+# after a kink small at tight tolerances).
+LIGHT3 = {"segments": 3, "lengths": [0.1] * 3, "masses": [0.05] * 3, "inertias": [0.0] * 3,
+          "stiffness": [0.4] * 3, "damping": [0.03] * 3, "actuator_gain": [0.004] * 3,
+          "gravity": [0.0, 0.0], "base": [0.0, 0.0, 0.0]}
+
+
+def test_pressure_steps_from_rest_at_the_tightest_and_the_default_tolerance():
+    """A level arm at rest (y = 0, f = 0: CVODE's step grows without bound)
+    hit by pressure steps, the first at 0.1 s: at rtol = atol = 1e-12 the
+    step across that kink ended in CV_ERR_FAILURE (h = 1e-9) before the plant
+    restarted the method there. Against DOP853 at rtol 1e-12, at the tightest
+    tolerance the config accepts and at config/plant.yaml's."""
+    dp = lambda *v: [x for d in v for x in (50.0 + d / 2, 50.0 - d / 2)]  # noqa: E731
+    rows = [[0.0] + dp(0, 0, 0), [0.1] + dp(40, 40, 40), [0.25] + dp(-40, 0, 0),
+            [0.3] + dp(-40, 30, -10), [0.301] + dp(-38, 30, -10)]
+    n, duration = 3, 0.4
+    ref = None
+    for (rtol, atol), bound in (((1e-12, 1e-12), 1e-9), ((1e-6, 1e-5), 1e-3)):
+        config = plant_config(LIGHT3, time_constant=0.02, tolerances=(rtol, atol))
+        sim = softarm.simulate(config, rows, duration=duration)
+        if ref is None:
+            ref = reference(LIGHT3, rows, sim.time, np.zeros(n), np.zeros(n), time_constants=0.02)
+        err_q = np.max(np.abs(sim.q - ref[:, :n]))
+        err_dq = np.max(np.abs(sim.dq - ref[:, n:2 * n]))
+        print(f"rtol {rtol:g}, atol {atol:g}: |q - ref| {err_q:.2e}, |dq - ref| {err_dq:.2e}, "
+              f"restarts after command changes {sim.stats['command_restarts']}")
+        assert np.all(sim.q[sim.time <= 0.1] == 0.0)  # at rest until the first step
+        assert np.max(np.abs(sim.q)) > 0.2
+        assert err_q < bound and err_dq < 10 * bound
 
 
 def mass_point_velocities(model, q, dq, h=1e-6):
@@ -188,9 +220,11 @@ def test_single_segment_inertia_matches_the_binding():
         assert abs(model.inertia([q])[0, 0] - inertia1(q)) < 1e-12 * inertia1(q)
 
 
-def test_contact_onset_time_is_located_exactly():
+@pytest.mark.parametrize("tolerances", [(1e-10, 1e-12), (1e-12, 1e-12)])
+def test_contact_onset_time_is_located_exactly(tolerances):
     contact = {"points": "tip", "stiffness": 1000.0, "damping": 0.5, "friction": 0.0}
-    config = plant_config(SINGLE, surfaces=WALL, contact=contact, q0=Q_START, dq0=DQ_START)
+    config = plant_config(SINGLE, surfaces=WALL, contact=contact, q0=Q_START, dq0=DQ_START,
+                          tolerances=tolerances)
     sim = softarm.simulate(config, [[0.0, 50.0, 50.0]], duration=0.4)
     onsets = sim.events("onset")
     assert len(onsets) >= 1

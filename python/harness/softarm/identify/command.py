@@ -3,9 +3,15 @@
     softarm identify LOG [--config ROBOT.yaml] [--out ROBOT_OUT.yaml]
     softarm identify --excite PULSES.csv [--config ROBOT.yaml | --segments N] [--duration S] ...
 
-The first fits a record (exit 0; 2 when the record cannot give a fit, 3
-when the fit does not explain it: residuals far above the mocap noise); the
-second writes the pulse-train schedule to record one (`softarm-plant --clock offline --pressures PULSES.csv --log
+The first fits a record. Exit codes (docs/IDENTIFICATION.md):
+  0  fitted: converged, residuals at the mocap noise; --out written
+  2  the record cannot give a fit (a torn or truncated log, no excitation,
+     the wrong arm, contact, ...) or a usage error; nothing written
+  3  the fit does not explain the record (residuals far above the mocap
+     noise, converged or not); --out written only with --force
+  4  the fit did not converge within its budget of simulations (or stalled); --out
+     written only with --force, and then marked `converged: false`
+The second writes the pulse-train schedule to record one (`softarm-plant --clock offline --pressures PULSES.csv --log
 run.lcmlog`, or as PRESSURE tasks through the daemon).
 """
 
@@ -30,7 +36,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plane", default="xy", choices=["xy", "yz", "zx"], help="the robot plane")
     p.add_argument("--channel-prefix", default="SOFTARM_", help="LCM channel prefix of the log")
     p.add_argument("--force", action="store_true",
-                   help="write --out even when the residuals are far above the mocap noise")
+                   help="write --out even when the fit did not converge (exit 4; the file is "
+                        "marked converged: false) or its residuals are far above the mocap "
+                        "noise (exit 3)")
+    p.add_argument("--max-simulations", type=int, default=None, metavar="N",
+                   help="budget of the output-error fit in simulations (default 12 (3n + 4), "
+                        "228 for n = 5); a fit that has not converged by then exits 4")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     g = p.add_argument_group("excitation (instead of a fit)")
     g.add_argument("--excite", metavar="CSV", default=None,
@@ -97,21 +108,39 @@ def run_from_args(args: argparse.Namespace) -> int:
             body_ids = [int(v) for v in args.body_ids.split(",")]
         except ValueError:
             return _fail(f"--body-ids: comma-separated integers, got {args.body_ids!r}")
+    if args.max_simulations is not None and args.max_simulations < 1:
+        return _fail(f"--max-simulations: must be >= 1, got {args.max_simulations}")
     say = None if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
     try:
         result = identify(args.log, config, body_ids=body_ids, plane=args.plane,
-                          channel_prefix=args.channel_prefix, progress=say)
+                          channel_prefix=args.channel_prefix, progress=say,
+                          max_simulations=args.max_simulations)
     except IdentificationError as e:
         return _fail(str(e))
     print(format_report(result))
-    if not result.explains_the_record and not args.force:
-        return _fail(f"the fit does not explain the record (residuals {result.fit.weighted_rms:.2f}"
-                     " times the mocap noise): no robot config written (--force writes it anyway)",
-                     code=3)
+    # A record the model does not explain is that first (convergence is then
+    # moot: the optimum itself is the wrong answer); else an unconverged fit.
+    code, problem = 0, None
+    if not result.explains_the_record:
+        code, problem = 3, (f"the fit does not explain the record (residuals "
+                            f"{result.fit.weighted_rms:.2f} times the mocap noise"
+                            + ("" if result.converged else "; not converged either") + ")")
+    elif not result.converged:
+        fit = result.fit
+        code, problem = 4, (
+            f"the fit did not converge ({'budget of' if fit.stop_reason == 'budget' else 'stalled after'}"
+            f" {fit.search_simulations} of {fit.budget} simulations; a Gauss-Newton step would "
+            f"still gain {fit.predicted_gain:.3g} in chi2 and move a parameter by "
+            f"{fit.step_in_sd:.3g} sd): the estimates are not an answer")
+    if problem is not None and not args.force:
+        what = ": no robot config written (--force writes it anyway)" if args.out else ""
+        return _fail(problem + what, code=code)
     if args.out:
         try:
             write_robot_config(result, args.out)
         except OSError as e:
             return _fail(f"--out: {e}")
-        print(f"  wrote {args.out}")
+        print(f"  wrote {args.out}" + ("" if result.converged else " (marked converged: false)"))
+    if problem is not None:  # --force: written, but still not a clean result
+        return _fail(problem + " (--force: written anyway)", code=code)
     return 0

@@ -27,6 +27,10 @@ __all__ = ["Measurements", "measure", "noise_sigma"]
 MIN_FRAMES = 250           # ~1 s at 250 Hz: below, nothing is identifiable
 MIN_EXCITATION_KPA = 2.0   # differential-pressure range that counts as excited
 MAX_CONTACT_FRACTION = 0.001  # of the sensor's samples; its false alarms are ~1e-5
+# A complete record has mocap up to its last command change (less the rig's
+# latency and a few dropped frames): a change or a PRESSURE task later than
+# the last frame by more than this is a log that ends before its schedule.
+END_MARGIN = 0.05          # [s]
 
 
 @dataclass
@@ -77,6 +81,31 @@ def noise_sigma(series: np.ndarray, index: np.ndarray) -> float:
 
 def _segments(ids: List[int]) -> str:
     return ", ".join(str(i + 1) for i in ids)
+
+
+def _check_schedule_covered(record: Record, t0: int, last: int, period: float) -> None:
+    """A log that ends before the pulse schedule it contains (the recorder
+    stopped or the file was cut at an event boundary while commands went on):
+    valve-command changes or PRESSURE tasks after the last mocap frame."""
+    margin = max(END_MARGIN, 3 * period) * 1e6
+    p = record.command_pressures
+    changed = np.concatenate([[False], np.any(p[1:] != p[:-1], axis=1)])
+    late_commands = record.command_utime[changed & (record.command_utime > last + margin)]
+    late_tasks = record.pressure_task_utime[record.pressure_task_utime > last + margin]
+    if late_commands.size == 0 and late_tasks.size == 0:
+        return
+    what, until = [], []
+    if late_commands.size:
+        what.append(f"{late_commands.size} valve-command changes")
+        until.append(int(late_commands.max()))
+    if late_tasks.size:
+        what.append(f"{late_tasks.size} PRESSURE tasks")
+        until.append(int(late_tasks.max()))
+    raise IdentificationError(
+        f"{record.source}: truncated log: it ends before the pulse schedule it contains (the last "
+        f"usable mocap frame is at {(last - t0) * 1e-6:.3f} s, but {' and '.join(what)} follow up "
+        f"to {(max(until) - t0) * 1e-6:.3f} s): the recorder stopped or the file was cut early; "
+        "record again or identify a complete copy")
 
 
 def measure(record: Record, arm: Arm) -> Measurements:
@@ -169,6 +198,7 @@ def measure(record: Record, arm: Arm) -> Measurements:
         else:
             rows.append(np.concatenate([[times[c]], record.command_pressures[c]]))
     schedule = np.array(rows)
+    _check_schedule_covered(record, t0, last, period)
     if not np.all(np.isfinite(schedule)):
         raise IdentificationError(f"{src}: non-finite valve commands in the record")
 

@@ -25,9 +25,41 @@ in-plane positions of frames 1..n (σ_p), with the σ estimated from the data
 (measurement.noise_sigma), so the weighted residual RMS is ≈ 1 at a fit down
 to the noise. Levenberg–Marquardt with a forward-difference Jacobian (each
 column one simulation, run two at a time: the simulation releases the GIL),
-Broyden rank-one updates between full Jacobians, a fresh Jacobian at the end
-for the covariance: cov = s² (JᵀJ)⁻¹, s² the residual variance per degree
-of freedom.
+Broyden rank-one updates between full Jacobians.
+
+Start: the regression's least-squares estimate, refined by instrumental
+variables (_best_start, regression.refine_by_instruments): least squares on
+the smoothed mocap is biased where the regressors' noise correlates with the
+q̈ on the right side (the scale of a light distal segment's triple comes out
+2-3x low with doubled mocap noise); the same regressors from the noise-free
+simulation of the record are instruments free of that noise. Each pass costs
+one simulation and is kept only if it lowers the output error.
+
+Convergence is a result: the search stops when, on a fresh Jacobian at the
+tight tolerance, (gradient) the full Gauss–Newton step would gain less than
+GRADIENT_TOLERANCE in χ² — gᵀ(JᵀJ)⁻¹g, the gradient in the metric of the
+covariance, in units of s² = max(1, χ²/dof) — and (step) that step moves no
+parameter by STEP_TOLERANCE of its standard deviation or more. Otherwise it
+runs until its budget of simulations, JACOBIAN_BUDGET Jacobians' worth
+(simulation_budget: 12 (3n + 4), 228 for n = 5), is spent ("budget"), or
+until three damped steps in a row on a fresh tight Jacobian fail to lower χ²
+("stalled"). Either way the fit is returned with converged = False and its
+reason; the covariance is then still computed (one more Jacobian), but the
+intervals of an unconverged fit do not describe the error.
+
+Intervals: linearisation at the optimum. With white Gaussian residuals the
+covariance is s² (JᵀJ)⁻¹, s² the residual variance per degree of freedom.
+Mocap noise need not be white over time (a rig's filtering, vibration), so
+the residuals' autocorrelation is tested (residual_whiteness: a portmanteau
+test over WHITENESS_WINDOW of lags) and a Newey–West sandwich covariance
+(Bartlett window, widened where the autocorrelation is significant) is
+computed too; each parameter's standard deviation is the larger of the two
+(never narrower than the white-noise one). The 95 % intervals are ±1.96 sd
+in the log of k, d, α (multiplicative). Assumptions that remain: the
+model's structure is right (lengths, masses, gravity, base as configured;
+the χ² near dof is the check), the noise is stationary and independent
+between channels, and the initial state (fitted on the settle phase) is
+exact; intervals of nuisance parameters near their bound 0 are not exact.
 """
 
 from __future__ import annotations
@@ -45,15 +77,25 @@ import softarm
 from softarm.identify.errors import IdentificationError
 from softarm.identify.measurement import Measurements
 from softarm.identify.regression import (NORMAL_ACCELERATION, REGULARIZATION_VELOCITY,
-                                         VALVE_TIME_RANGE, RegressionEstimate)
+                                         VALVE_TIME_RANGE, RegressionEstimate,
+                                         RegressionProblem, refine_by_instruments)
 
-__all__ = ["MAX_RESIDUAL_RATIO", "OutputErrorFit", "fit_output_error", "simulate_trial"]
+__all__ = ["MAX_RESIDUAL_RATIO", "OutputErrorFit", "Whiteness", "fit_output_error",
+           "residual_whiteness", "sandwich_covariance", "simulate_trial", "simulation_budget"]
 
 FD_STEP = 1e-3             # relative step of the finite differences
 FRICTION_SCALE = (0.02, 0.005)  # typical b [N s/m], μ: scale of their absolute steps
-MAX_SIMULATIONS = 120      # a fit that holds takes 40-65
-CHI2_TOLERANCE = 0.1       # stop when a Gauss–Newton step would gain less (in χ², i.e.
-                           # the parameters are well within a standard deviation of the optimum)
+# Convergence (module docstring): at a fresh Jacobian at the tight tolerance,
+# a full Gauss–Newton step would gain less than GRADIENT_TOLERANCE in χ²
+# (units of max(1, s²)) and move no parameter by STEP_TOLERANCE standard
+# deviations or more.
+GRADIENT_TOLERANCE = 0.25
+STEP_TOLERANCE = 0.5
+# The budget: this many Jacobians' worth of simulations (simulation_budget).
+# Fits from the start below take 2-5 Jacobians.
+JACOBIAN_BUDGET = 12
+# Instrumental-variables passes on the regression's start (_best_start).
+IV_PASSES = 2
 INITIAL_WINDOW = (0.1, 0.5)  # [s] of frames the initial state is fitted on
 MAX_RELATIVE_SD = 0.2      # above this a parameter is not identified by the record
 # Weighted residual RMS (1 = the mocap noise) above which the model does not
@@ -83,6 +125,17 @@ class OutputErrorFit:
     iterations: int
     initial_q: np.ndarray
     initial_dq: np.ndarray
+    converged: bool = True
+    stop_reason: str = "converged"   # "converged" | "budget" | "stalled"
+    budget: int = 0                  # simulations allowed to the search
+    search_simulations: int = 0      # simulations until the search stopped
+    start_simulations: int = 0       # of those, spent on the start
+    start: str = ""                  # how the start was obtained
+    predicted_gain: float = math.nan  # convergence criteria at the end (see _criteria)
+    step_in_sd: float = math.nan
+    covariance_white: Optional[np.ndarray] = None  # s² (JᵀJ)⁻¹, white residuals assumed
+    interval_inflation: Optional[np.ndarray] = None  # sd factor ≥ 1 from the sandwich
+    whiteness: Optional["Whiteness"] = None
 
     def relative_sd(self) -> np.ndarray:
         """Standard deviations relative to the value: k, d, α (3n) from the log
@@ -149,9 +202,11 @@ def _theta(x: np.ndarray, n: int) -> dict:
             "valve_time_constant": float(math.exp(x[3 * n + 2]))}
 
 
-def simulate_trial(meas: Measurements, theta: dict, q0, dq0, tolerance=TOLERANCES[0]):
+def simulate_trial(meas: Measurements, theta: dict, q0, dq0, tolerance=TOLERANCES[0],
+                   with_q: bool = False):
     """The noise-free simulation of the record with parameters theta: angles
-    θ_k − θ_0 (F, n) and positions (F, n, 2) at the measured frames."""
+    θ_k − θ_0 (F, n) and positions (F, n, 2) at the measured frames (and,
+    with_q, q on the whole grid, (grid_size, n))."""
     sim = softarm.simulate(_trial_config(meas, theta, q0, dq0, tolerance), meas.schedule,
                            meas.duration)
     k = meas.index
@@ -159,31 +214,48 @@ def simulate_trial(meas: Measurements, theta: dict, q0, dq0, tolerance=TOLERANCE
         raise IdentificationError("trial simulation ended early")
     angles = np.cumsum(sim.q[k], axis=1)
     positions = sim.mocap_position[k][:, :, :2]
+    if with_q:
+        return angles, positions, sim.q[:meas.grid_size].copy()
     return angles, positions
+
+
+def simulation_budget(n: int) -> int:
+    """The fit's budget of simulations for an n-segment arm: JACOBIAN_BUDGET
+    forward-difference Jacobians of its 3n + 3 parameters, each with one trial
+    step ((3n + 4) simulations per Jacobian)."""
+    return JACOBIAN_BUDGET * (3 * n + 4)
 
 
 def fit_output_error(meas: Measurements, start: RegressionEstimate,
                      progress: Optional[Callable[[str], None]] = None,
-                     workers: Optional[int] = None) -> OutputErrorFit:
+                     workers: Optional[int] = None,
+                     budget: Optional[int] = None,
+                     problem: Optional[RegressionProblem] = None) -> OutputErrorFit:
+    """Levenberg–Marquardt from `start` until the convergence criteria hold
+    (module docstring) or `budget` simulations (default simulation_budget(n))
+    are spent. An unconverged fit is returned with converged = False, never
+    raised: the caller decides (the CLI exits 4 and writes nothing unless
+    --force)."""
     n = meas.n
     say = progress or (lambda _msg: None)
+    budget = int(budget) if budget is not None else simulation_budget(n)
     q0, dq0 = initial_state(meas)
     sigma_a, sigma_p = meas.angle_noise, meas.position_noise
     count = [0]
     counting = threading.Lock()  # the Jacobian's columns run on the pool's threads
 
-    def residual(x: np.ndarray, tolerance=TOLERANCES[0]) -> np.ndarray:
+    def residual(x: np.ndarray, tolerance=TOLERANCES[0], with_q: bool = False):
         with counting:
             count[0] += 1
         try:
-            angles, positions = simulate_trial(meas, _theta(x, n), q0, dq0, tolerance)
+            out = simulate_trial(meas, _theta(x, n), q0, dq0, tolerance, with_q)
         except (RuntimeError, ValueError) as e:  # CVODE failure at absurd trial values
             raise _TrialFailed(str(e)) from None
-        return np.concatenate([((meas.angles - angles) / sigma_a).ravel(),
-                               ((meas.positions - positions) / sigma_p).ravel()])
+        r = np.concatenate([((meas.angles - out[0]) / sigma_a).ravel(),
+                            ((meas.positions - out[1]) / sigma_p).ravel()])
+        return (r, out[2]) if with_q else r
 
-    x = _start_vector(start, meas)
-    steps = np.full(len(x), FD_STEP)
+    steps = np.full(3 * n + 3, FD_STEP)
     steps[3 * n:3 * n + 2] = FD_STEP * np.array(FRICTION_SCALE)
     pool = ThreadPoolExecutor(max_workers=workers or min(2, os.cpu_count() or 1))
 
@@ -195,17 +267,21 @@ def fit_output_error(meas: Measurements, start: RegressionEstimate,
             return (residual(xj, tolerance) - r) / h
         return np.column_stack(list(pool.map(column, range(len(x)))))
 
+    reason = "budget"
     try:
+        x, r, start_note = _best_start(meas, start, residual, problem, say)
+        start_simulations = count[0]
         level = 0  # index into TOLERANCES: loose while searching, tight to finish
-        r = _checked(residual, x)
         cost = float(r @ r)
+        dof = max(len(r) - len(x), 1)
         say(f"output-error fit: {len(r)} residuals, {len(x)} parameters, start chi2/N = "
-            f"{cost / len(r):.3g}")
+            f"{cost / len(r):.3g}, budget {budget} simulations")
         J = jacobian(x, r)
         fresh = True
         lam = 1e-3
         iterations = 0
         refused = 0  # steps refused in a row on a fresh Jacobian
+        criteria = (math.inf, math.inf)
 
         def relinearise():
             """A fresh Jacobian, at the tight tolerance from the first time the
@@ -217,21 +293,23 @@ def fit_output_error(meas: Measurements, start: RegressionEstimate,
                 cost = float(r @ r)
             return jacobian(x, r, TOLERANCES[level])
 
-        while count[0] < MAX_SIMULATIONS:
-            iterations += 1
+        while True:
             A, g = J.T @ J, J.T @ r
             d = np.diag(A).copy()
             d[d <= 0] = 1.0
             gn = np.linalg.solve(A + 1e-12 * np.diag(d), -g)
-            predicted = float(-g @ gn)  # χ² a full Gauss–Newton step would gain
-            # In units of the residual variance: a misfit (s² > 1) resolves
-            # the optimum no finer than s allows.
-            tolerance = CHI2_TOLERANCE * max(1.0, cost / max(len(r) - len(x), 1))
-            if fresh and predicted < tolerance:
-                if level == 1:
-                    break
-                J = relinearise()
-                continue
+            s2 = max(1.0, cost / dof)  # a misfit resolves the optimum no finer than s allows
+            if fresh:
+                criteria = _criteria(A, g, gn, s2)
+                if criteria[0] < GRADIENT_TOLERANCE and criteria[1] < STEP_TOLERANCE:
+                    if level == 1:
+                        reason = "converged"
+                        break
+                    J = relinearise()
+                    continue
+            if count[0] >= budget:
+                break
+            iterations += 1
             s = np.linalg.solve(A + lam * np.diag(d), -g)
             x_new = _project(x + s, n)
             try:
@@ -247,23 +325,31 @@ def fit_output_error(meas: Measurements, start: RegressionEstimate,
                 fresh, refused = False, 0
                 lam = max(lam / 3.0, 1e-9)
                 say(f"  step {iterations}: chi2/N = {cost / len(r):.4f} ({count[0]} simulations)")
-                if gained < tolerance:
+                if gained < GRADIENT_TOLERANCE * s2:
                     # The secant model says done: check it on a fresh linearisation.
                     J, fresh = relinearise(), True
             elif not fresh:
                 J, fresh = relinearise(), True  # the secant model went stale
             else:
                 # On a fresh Jacobian a refused step means the remaining gain is
-                # below what the finite differences resolve.
+                # below what the finite differences resolve, or the model is
+                # not what the local linearisation says: more damping.
                 lam *= 4.0
                 refused += 1
                 if refused >= 3:
                     if level == 1:
+                        reason = "stalled"
                         break
                     J = relinearise()
                     refused = 0
-        if level == 0 or not fresh:
+        search_simulations = count[0]
+        if level == 0 or not fresh:  # the covariance needs a fresh, tight Jacobian
             J = relinearise() if level == 0 else jacobian(x, r, TOLERANCES[1])
+            A, g = J.T @ J, J.T @ r
+            d = np.diag(A).copy()
+            d[d <= 0] = 1.0
+            gn = np.linalg.solve(A + 1e-12 * np.diag(d), -g)
+            criteria = _criteria(A, g, gn, max(1.0, float(r @ r) / dof))
     except _TrialFailed as e:  # a finite-difference neighbour of an accepted point
         raise IdentificationError(f"{meas.source}: a trial simulation failed: {e}") from None
     finally:
@@ -273,9 +359,19 @@ def fit_output_error(meas: Measurements, start: RegressionEstimate,
     s2 = float(r @ r) / dof
     info = J.T @ J
     try:
-        cov = s2 * np.linalg.inv(info)
+        info_inv = np.linalg.inv(info)
+        cov_white = s2 * info_inv
     except np.linalg.LinAlgError:
-        cov = np.full(info.shape, np.inf)
+        info_inv = None
+        cov_white = np.full(info.shape, np.inf)
+    whiteness = residual_whiteness(meas, r)
+    if info_inv is not None:
+        cov_hac = sandwich_covariance(meas, J, r, info_inv, whiteness.lags)
+        inflation = np.sqrt(np.maximum(1.0, np.diag(cov_hac) / np.diag(cov_white)))
+    else:
+        inflation = np.ones(len(x))
+    cov = cov_white * np.outer(inflation, inflation)
+    converged = reason == "converged"
     theta = _theta(x, n)
     m = meas.angles.size
     fit = OutputErrorFit(
@@ -286,7 +382,18 @@ def fit_output_error(meas: Measurements, start: RegressionEstimate,
         angle_rms=float(np.sqrt(np.mean(r[:m] ** 2)) * sigma_a),
         position_rms=float(np.sqrt(np.mean(r[m:] ** 2)) * sigma_p),
         weighted_rms=float(np.sqrt(np.mean(r**2))), residual_variance=s2,
-        simulations=count[0], iterations=iterations, initial_q=q0, initial_dq=dq0)
+        simulations=count[0], iterations=iterations, initial_q=q0, initial_dq=dq0,
+        converged=converged, stop_reason=reason, budget=budget,
+        search_simulations=search_simulations, start_simulations=start_simulations,
+        start=start_note, predicted_gain=float(criteria[0]), step_in_sd=float(criteria[1]),
+        covariance_white=cov_white, interval_inflation=inflation, whiteness=whiteness)
+    if converged:
+        say(f"converged after {search_simulations} simulations (budget {budget}): a Gauss-Newton "
+            f"step would gain {criteria[0]:.3g} (chi2 / max(1, s^2)) and move no parameter by more "
+            f"than {criteria[1]:.3g} standard deviations")
+    else:
+        say(f"NOT converged ({reason}) after {search_simulations} simulations (budget {budget})")
+        return fit
     rel = fit.relative_sd()[:3 * n]
     bad = [i for i in range(3 * n) if not (np.isfinite(rel[i]) and rel[i] <= MAX_RELATIVE_SD)]
     if bad:
@@ -304,15 +411,141 @@ def fit_output_error(meas: Measurements, start: RegressionEstimate,
     return fit
 
 
+def _criteria(A: np.ndarray, g: np.ndarray, gn: np.ndarray, s2: float):
+    """(gradient, step) of the convergence test at a fresh Jacobian: the χ² a
+    full Gauss–Newton step would gain, −gᵀ·gn = gᵀ(JᵀJ)⁻¹g (the gradient's
+    size in the metric of the covariance), in units of s² = max(1, χ²/dof);
+    and the largest component of that step in standard deviations
+    (sd_j = s √((JᵀJ)⁻¹)_jj)."""
+    gain = float(-g @ gn) / s2
+    try:
+        sd = np.sqrt(s2 * np.diag(np.linalg.inv(A)))
+        step = float(np.max(np.abs(gn) / sd))
+    except np.linalg.LinAlgError:
+        step = math.inf
+    return gain, step
+
+
+WHITENESS_WINDOW = 0.1     # [s] of lags the residuals' autocorrelation is tested over
+WHITENESS_LEVEL = 0.01     # the test's significance level
+
+
+@dataclass
+class Whiteness:
+    """The residuals' autocorrelation over time (pooled over the 3n channels:
+    angles and positions of frames 1..n, each normalised by its noise σ).
+
+    rho: (m,) autocorrelation at lags 1..m grid periods; se: (m,) its standard
+    error under white residuals (1/√pairs); q: the portmanteau statistic
+    Σ ρ²/se² (≈ χ²(m) when white), p_value its upper tail (Wilson–Hilferty);
+    white: p_value ≥ WHITENESS_LEVEL; lags: the Bartlett window of the
+    sandwich covariance (Newey–West's rule, widened to twice the longest lag
+    at which the autocorrelation is significant)."""
+
+    rho: np.ndarray
+    se: np.ndarray
+    q: float
+    p_value: float
+    white: bool
+    lags: int
+
+
+def _channels(meas: Measurements, v: np.ndarray) -> np.ndarray:
+    """Residual-shaped rows (F n + F 2n, ...) as (F, 3n, ...): angles then positions per frame."""
+    f, n = len(meas.index), meas.n
+    tail = v.shape[1:]
+    return np.concatenate([v[:f * n].reshape((f, n) + tail),
+                           v[f * n:].reshape((f, 2 * n) + tail)], axis=1)
+
+
+def residual_whiteness(meas: Measurements, r: np.ndarray) -> Whiteness:
+    R = _channels(meas, r)
+    grid = np.zeros((meas.grid_size, R.shape[1]))
+    present = np.zeros(meas.grid_size, dtype=bool)
+    grid[meas.index] = R
+    present[meas.index] = True
+    m = max(1, int(round(WHITENESS_WINDOW / meas.period)))
+    m = min(m, max(1, len(meas.index) // 10))
+    variance = float(np.mean(R**2))
+    rho, se = np.empty(m), np.empty(m)
+    for lag in range(1, m + 1):
+        both = present[:-lag] & present[lag:]
+        pairs = int(both.sum()) * R.shape[1]
+        num = float(np.sum(grid[:-lag][both] * grid[lag:][both]))
+        rho[lag - 1] = num / max(pairs, 1) / variance
+        se[lag - 1] = 1.0 / math.sqrt(max(pairs, 1))
+    q = float(np.sum((rho / se) ** 2))
+    # Wilson–Hilferty: (Q/m)^(1/3) is nearly normal for χ²(m).
+    z = ((q / m) ** (1.0 / 3.0) - (1.0 - 2.0 / (9.0 * m))) / math.sqrt(2.0 / (9.0 * m))
+    p_value = 0.5 * math.erfc(z / math.sqrt(2.0))
+    significant = np.flatnonzero(np.abs(rho) > 3.0 * se)
+    rule = int(math.floor(4.0 * (len(meas.index) / 100.0) ** (2.0 / 9.0)))
+    lags = max(rule, 2 * (int(significant[-1]) + 1) if significant.size else 0)
+    return Whiteness(rho=rho, se=se, q=q, p_value=p_value, white=p_value >= WHITENESS_LEVEL,
+                     lags=lags)
+
+
+def sandwich_covariance(meas: Measurements, J: np.ndarray, r: np.ndarray,
+                        info_inv: np.ndarray, lags: int) -> np.ndarray:
+    """Newey–West (HAC) covariance of the least-squares estimate: (JᵀJ)⁻¹ S
+    (JᵀJ)⁻¹ with S = Σ_|l|≤L (1 − |l|/(L+1)) Σ_t s_t s_{t+l}ᵀ over the
+    per-frame scores s_t = Σ_c J_tc r_tc on the rig's grid (dropped frames
+    score 0). Equals s² (JᵀJ)⁻¹ up to its estimation noise when the
+    residuals are white; larger when they are correlated over time."""
+    scores_f = np.einsum("tcp,tc->tp", _channels(meas, J), _channels(meas, r))
+    scores = np.zeros((meas.grid_size, J.shape[1]))
+    scores[meas.index] = scores_f
+    S = scores.T @ scores
+    for lag in range(1, lags + 1):
+        w = 1.0 - lag / (lags + 1.0)
+        G = scores[:-lag].T @ scores[lag:]
+        S += w * (G + G.T)
+    dof_scale = len(r) / max(len(r) - J.shape[1], 1)
+    return dof_scale * info_inv @ S @ info_inv
+
+
 class _TrialFailed(Exception):
     pass
 
 
-def _checked(residual, x):
+def _checked(residual, x, **kwargs):
     try:
-        return residual(x)
+        return residual(x, **kwargs)
     except _TrialFailed as e:
         raise IdentificationError(f"the simulation at the regression's estimate failed: {e}") from None
+
+
+def _best_start(meas: Measurements, start: RegressionEstimate, residual,
+                problem: Optional[RegressionProblem], say):
+    """The search's start: the regression's least-squares estimate, refined
+    by instrumental variables (regression.refine_by_instruments) on the
+    noise-free simulation of the record at the current start, while that
+    lowers the output error (at most IV_PASSES passes, one simulation each:
+    the simulation that gives the residual gives the instruments)."""
+    x = _start_vector(start, meas)
+    r, q_grid = _checked(residual, x, with_q=True)
+    cost = float(r @ r)
+    note = f"least-squares regression (chi2/N {cost / len(r):.3g})"
+    if problem is None:
+        return x, r, note
+    estimate = start
+    for _ in range(IV_PASSES):
+        refined = refine_by_instruments(problem, estimate, lambda _e: q_grid)
+        if refined is estimate:
+            break
+        x_new = _start_vector(refined, meas)
+        try:
+            r_new, q_new = residual(x_new, with_q=True)
+        except _TrialFailed:
+            break
+        cost_new = float(r_new @ r_new)
+        say(f"instrumental-variables start: chi2/N {cost / len(r):.4g} -> {cost_new / len(r):.4g}, "
+            "k " + " ".join(f"{v:.4g}" for v in np.exp(x_new[:meas.n])))
+        if not cost_new < cost:
+            break
+        x, r, q_grid, cost, estimate = x_new, r_new, q_new, cost_new, refined
+        note = f"instrumental-variables regression (chi2/N {cost / len(r):.3g})"
+    return x, r, note
 
 
 def _start_vector(start: RegressionEstimate, meas: Measurements) -> np.ndarray:

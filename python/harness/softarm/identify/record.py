@@ -7,22 +7,74 @@ the daemon in PRESSURE task mode). Only what a real rig would also record is
 read: <prefix>VALVE_CMD (the pressures sent to the valves, held until the
 next command), <prefix>MOCAP (the frames, stamped with their capture time)
 and <prefix>CONTACT (to refuse records in which the arm touched something).
-The plant's ground truth (PLANT_STATE) is never used.
+The plant's ground truth (PLANT_STATE) is never used. <prefix>TASK is read
+for its PRESSURE tasks only: a closed-loop pulse train's schedule, which a
+complete record covers (see measurement.py).
+
+A log is checked for integrity before it is read (:func:`check_log_integrity`):
+LCM's reader stops silently at a partial last event and skips damaged bytes
+in search of the next event header, so a log torn while it was written (a
+full disk, a killed logger, a copy cut short) would otherwise be fitted as if
+it were complete. Every event header must follow the previous event exactly
+and the last event must end at the end of the file.
 """
 
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+import struct
+from dataclasses import dataclass, field
 from typing import Dict, List, Union
 
 import numpy as np
 
 from softarm.identify.errors import IdentificationError
 
-__all__ = ["Record", "read_log", "record_from_simulation", "write_simulation_log"]
+__all__ = ["Record", "check_log_integrity", "read_log", "record_from_simulation",
+           "write_simulation_log"]
 
 PathLike = Union[str, "os.PathLike[str]"]
+
+LCM_SYNC = 0xEDA1DA01      # every event header of an LCM log starts with it
+LCM_HEADER = struct.Struct(">IqqII")  # sync, event number, timestamp, channel and data lengths
+
+
+def check_log_integrity(path: str) -> int:
+    """The number of events of the LCM log at `path`, after checking that it
+    is a sequence of whole events: IdentificationError naming the byte offset
+    where it is not (a torn last event, or damage in the middle)."""
+    try:
+        with open(path, "rb") as f:
+            size = os.fstat(f.fileno()).st_size
+            pos, events = 0, 0
+            if size == 0:
+                raise IdentificationError(f"{path}: the log is empty (0 bytes)")
+            while pos < size:
+                f.seek(pos)
+                header = f.read(LCM_HEADER.size)
+                if len(header) < LCM_HEADER.size:
+                    raise IdentificationError(
+                        f"{path}: torn log: the last event is cut off in its header "
+                        f"({len(header)} of {LCM_HEADER.size} bytes at byte {pos} of {size}, after "
+                        f"{events} whole events); the file was cut while it was written: record "
+                        "again or identify a complete copy")
+                sync, number, _, channel_len, data_len = LCM_HEADER.unpack(header)
+                if sync != LCM_SYNC:
+                    what = "not an LCM log" if events == 0 else "damaged log"
+                    raise IdentificationError(
+                        f"{path}: {what}: no event header at byte {pos} of {size} (after "
+                        f"{events} whole events)")
+                end = pos + LCM_HEADER.size + channel_len + data_len
+                if end > size:
+                    raise IdentificationError(
+                        f"{path}: torn log: the last event (number {number}) is cut off after "
+                        f"{size - pos} of its {end - pos} bytes (the file ends at byte {size}, "
+                        f"after {events} whole events); the file was cut while it was written: "
+                        "record again or identify a complete copy")
+                pos, events = end, events + 1
+    except OSError as e:
+        raise IdentificationError(f"{path}: cannot read the log ({e.strerror or e})") from None
+    return events
 
 
 @dataclass
@@ -45,6 +97,8 @@ class Record:
     mocap_tracked: np.ndarray
     contact_utime: np.ndarray
     contact_in_contact: np.ndarray
+    # utimes of the PRESSURE tasks on <prefix>TASK (a closed-loop pulse train's rows)
+    pressure_task_utime: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
 
     @property
     def chambers(self) -> int:
@@ -84,12 +138,16 @@ def read_log(path: PathLike, channel_prefix: str = "SOFTARM_") -> Record:
 
     from softarm.contact_sensor_t import contact_sensor_t
     from softarm.mocap_frame_t import mocap_frame_t
+    from softarm.task_command_t import task_command_t
     from softarm.valve_command_t import valve_command_t
 
     path = os.fspath(path)
     if not os.path.isfile(path):
         raise IdentificationError(f"{path}: no such log file")
-    mocap_ch, valve_ch, contact_ch = (channel_prefix + c for c in ("MOCAP", "VALVE_CMD", "CONTACT"))
+    expected_events = check_log_integrity(path)
+    mocap_ch, valve_ch, contact_ch, task_ch = (
+        channel_prefix + c for c in ("MOCAP", "VALVE_CMD", "CONTACT", "TASK"))
+    task_utime: List[int] = []
     frames: List[tuple] = []
     cmd_utime: List[int] = []
     cmd_p: List[List[float]] = []
@@ -120,6 +178,10 @@ def read_log(path: PathLike, channel_prefix: str = "SOFTARM_") -> Record:
                     msg = contact_sensor_t.decode(event.data)
                     contact_utime.append(msg.utime)
                     contact_flag.append(bool(msg.in_contact))
+                elif event.channel == task_ch:
+                    msg = task_command_t.decode(event.data)
+                    if msg.mode == task_command_t.MODE_PRESSURE:
+                        task_utime.append(msg.utime)
             except ValueError as e:
                 if isinstance(e, IdentificationError):
                     raise
@@ -129,6 +191,9 @@ def read_log(path: PathLike, channel_prefix: str = "SOFTARM_") -> Record:
         raise IdentificationError(f"{path}: not a readable LCM log ({e})") from None
     finally:
         log.close()
+    if sum(seen.values()) != expected_events:  # the file changed under us
+        raise IdentificationError(f"{path}: read {sum(seen.values())} events of the "
+                                  f"{expected_events} the file holds: is it still being written?")
     found = ", ".join(f"{c} ({k})" for c, k in sorted(seen.items())) or "no events at all"
     if not cmd_p:
         raise IdentificationError(f"{path}: no {valve_ch} messages (found: {found}); "
@@ -146,6 +211,7 @@ def read_log(path: PathLike, channel_prefix: str = "SOFTARM_") -> Record:
         command_pressures=np.array(cmd_p, dtype=float)[order],
         contact_utime=np.array(contact_utime, dtype=np.int64),
         contact_in_contact=np.array(contact_flag, dtype=bool),
+        pressure_task_utime=np.sort(np.array(task_utime, dtype=np.int64)),
         **_mocap_arrays(frames),
     )
 

@@ -26,12 +26,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 
 from softarm.identify.measurement import Measurements
 
-__all__ = ["RegressionEstimate", "regress", "savitzky_golay", "valve_pressures"]
+__all__ = ["RegressionEstimate", "RegressionProblem", "refine_by_instruments", "regress",
+           "savitzky_golay", "valve_pressures"]
 
 NORMAL_ACCELERATION = 9.81     # the plant's friction.normal_acceleration default [m/s²]
 REGULARIZATION_VELOCITY = 1e-3  # friction.regularization_velocity default [m/s]
@@ -50,6 +52,8 @@ class RegressionEstimate:
     valve_time_constant: float
     residual_rms: np.ndarray   # (n,) equation residual per segment [N m]
     samples: int
+    weights: Optional[np.ndarray] = None  # (n,) row weights of the solve
+    method: str = "least squares"
 
 
 def savitzky_golay(x: np.ndarray, half: int, order: int, h: float) -> tuple:
@@ -92,83 +96,145 @@ def valve_pressures(schedule: np.ndarray, times: np.ndarray, time_constant: floa
     return out
 
 
-def regress(meas: Measurements) -> RegressionEstimate:
-    arm, n, h = meas.arm, meas.n, meas.period
-    grid = np.arange(meas.grid_size)
-    q_grid = np.column_stack([np.interp(grid, meas.index, meas.q[:, i]) for i in range(n)])
-    half = max(3, int(round(SMOOTHING_WINDOW / h / 2)))
-    q, dq, ddq = savitzky_golay(q_grid, half, SMOOTHING_ORDER, h)
-    times = grid[half:len(grid) - half] * h
+class RegressionProblem:
+    """The regression's per-sample terms (the smoothed mocap trajectory, the
+    inertial right side, the friction regressors), computed once and solved
+    by least squares or, with instruments, by instrumental variables."""
 
-    model = arm.model(np.zeros(n), np.zeros(n))  # K = D = 0: bias_product is C q̇ + B q̈ + G
-    rhs = np.empty((len(times), n))
-    fv = np.empty((len(times), n))
-    fc = np.empty((len(times), n))
-    g_n, eps = NORMAL_ACCELERATION, REGULARIZATION_VELOCITY
-    for s in range(len(times)):
-        rhs[s] = -model.bias_product(q[s], dq[s], dq[s], ddq[s])
-        jf = arm.frame_jacobians(q[s])
-        jc = 0.5 * (jf[:-1] + jf[1:])                 # (n, 2, n) mass-point Jacobians
-        v = np.einsum("jab,b->ja", jc, dq[s])          # (n, 2) mass-point velocities
-        fv[s] = np.einsum("jab,ja->b", jc, v)
-        coulomb = (arm.masses * g_n / np.sqrt(np.sum(v**2, axis=1) + eps**2))[:, None] * v
-        fc[s] = np.einsum("jab,ja->b", jc, coulomb)
+    def __init__(self, meas: Measurements):
+        self.meas = meas
+        self._build()
 
-    def design(dp: np.ndarray) -> np.ndarray:
-        """(samples * n, 3n + 2) rows of k_i q_i + d_i q̇_i − α_i Δp_i + b F_v + μ F_c."""
-        a = np.zeros((len(times), n, 3 * n + 2))
+    def _build(self):
+        meas = self.meas
+        arm, n, h = meas.arm, meas.n, meas.period
+        grid = np.arange(meas.grid_size)
+        q_grid = np.column_stack([np.interp(grid, meas.index, meas.q[:, i]) for i in range(n)])
+        half = max(3, int(round(SMOOTHING_WINDOW / h / 2)))
+        q, dq, ddq = savitzky_golay(q_grid, half, SMOOTHING_ORDER, h)
+        times = grid[half:len(grid) - half] * h
+
+        model = arm.model(np.zeros(n), np.zeros(n))  # K = D = 0: bias_product is C q̇ + B q̈ + G
+        rhs = np.empty((len(times), n))
+        fv = np.empty((len(times), n))
+        fc = np.empty((len(times), n))
+        g_n, eps = NORMAL_ACCELERATION, REGULARIZATION_VELOCITY
+        for s in range(len(times)):
+            rhs[s] = -model.bias_product(q[s], dq[s], dq[s], ddq[s])
+            jf = arm.frame_jacobians(q[s])
+            jc = 0.5 * (jf[:-1] + jf[1:])                 # (n, 2, n) mass-point Jacobians
+            v = np.einsum("jab,b->ja", jc, dq[s])          # (n, 2) mass-point velocities
+            fv[s] = np.einsum("jab,ja->b", jc, v)
+            coulomb = (arm.masses * g_n / np.sqrt(np.sum(v**2, axis=1) + eps**2))[:, None] * v
+            fc[s] = np.einsum("jab,ja->b", jc, coulomb)
+        self.n, self.h, self.grid, self.half, self.times = n, h, grid, half, times
+        self.q, self.dq, self.rhs, self.fv, self.fc = q, dq, rhs, fv, fc
+
+    def design(self, q: np.ndarray, dq: np.ndarray, dp: np.ndarray) -> np.ndarray:
+        """(samples, n, 3n + 2) rows of k_i q_i + d_i q̇_i − α_i Δp_i + b F_v + μ F_c."""
+        n = self.n
+        a = np.zeros((len(self.times), n, 3 * n + 2))
         rows = np.arange(n)
         a[:, rows, rows] = q
         a[:, rows, n + rows] = dq
         a[:, rows, 2 * n + rows] = -dp
-        a[:, :, 3 * n] = fv
-        a[:, :, 3 * n + 1] = fc
+        a[:, :, 3 * n] = self.fv
+        a[:, :, 3 * n + 1] = self.fc
         return a
 
-    def smoothed_dp(tau: float) -> np.ndarray:
-        p = valve_pressures(meas.schedule, grid * h, tau)
+    def smoothed_dp(self, tau: float) -> np.ndarray:
+        p = valve_pressures(self.meas.schedule, self.grid * self.h, tau)
         dp_grid = p[:, 0::2] - p[:, 1::2]
-        return savitzky_golay(dp_grid, half, SMOOTHING_ORDER, h)[0]
+        return savitzky_golay(dp_grid, self.half, SMOOTHING_ORDER, self.h)[0]
 
-    weights = np.ones(n)
+    def smoothed(self, q_grid: np.ndarray):
+        """q, q̇ of a (grid, n) trajectory through the same filter as the mocap's."""
+        q, dq, _ = savitzky_golay(q_grid, self.half, SMOOTHING_ORDER, self.h)
+        return q, dq
 
-    def solve(tau: float):
-        a = design(smoothed_dp(tau))
+    def solve(self, tau: float, weights: np.ndarray, instruments=None):
+        """θ, residuals (samples, n) and their weighted sum of squares.
+        instruments: (q, q̇) of a noise-free simulation (smoothed()), for
+        instrumental variables in place of least squares."""
+        n = self.n
+        dp = self.smoothed_dp(tau)
+        a = self.design(self.q, self.dq, dp)
         aw = (a * weights[None, :, None]).reshape(-1, 3 * n + 2)
-        yw = (rhs * weights[None, :]).reshape(-1)
+        yw = (self.rhs * weights[None, :]).reshape(-1)
         # Columns scaled to unit norm: k, α and friction differ by 1e4.
         norms = np.linalg.norm(aw, axis=0)
         norms[norms == 0] = 1.0
-        theta = np.linalg.lstsq(aw / norms, yw, rcond=None)[0] / norms
-        resid = (np.einsum("snp,p->sn", a, theta) - rhs)
+        if instruments is None:
+            theta = np.linalg.lstsq(aw / norms, yw, rcond=None)[0] / norms
+        else:
+            z = self.design(instruments[0], instruments[1], dp)
+            zw = (z * weights[None, :, None]).reshape(-1, 3 * n + 2) / norms
+            theta = np.linalg.solve(zw.T @ (aw / norms), zw.T @ yw) / norms
+        resid = (np.einsum("snp,p->sn", a, theta) - self.rhs)
         return theta, resid, float(np.sum((resid * weights) ** 2))
 
-    def best_tau() -> float:
+    def best_tau(self, weights: np.ndarray) -> float:
         lo, hi = math.log(VALVE_TIME_RANGE[0]), math.log(VALVE_TIME_RANGE[1])
         g = (math.sqrt(5) - 1) / 2
         a, b = hi - g * (hi - lo), lo + g * (hi - lo)
-        fa, fb = solve(math.exp(a))[2], solve(math.exp(b))[2]
+        fa, fb = self.solve(math.exp(a), weights)[2], self.solve(math.exp(b), weights)[2]
         for _ in range(24):
             if fa < fb:
                 hi, b, fb = b, a, fa
                 a = hi - g * (hi - lo)
-                fa = solve(math.exp(a))[2]
+                fa = self.solve(math.exp(a), weights)[2]
             else:
                 lo, a, fa = a, b, fb
                 b = lo + g * (hi - lo)
-                fb = solve(math.exp(b))[2]
+                fb = self.solve(math.exp(b), weights)[2]
         return math.exp((lo + hi) / 2)
 
-    # Rows weighted by each segment's residual level, re-estimated twice.
+    def estimate(self, theta, resid, tau) -> RegressionEstimate:
+        n = self.n
+        return RegressionEstimate(
+            stiffness=theta[:n], damping=theta[n:2 * n], actuator_gain=theta[2 * n:3 * n],
+            viscous_friction=float(theta[3 * n]), coulomb_friction=float(theta[3 * n + 1]),
+            valve_time_constant=tau, residual_rms=np.sqrt(np.mean(resid**2, axis=0)),
+            samples=len(self.times))
+
+
+def regress(meas: Measurements, problem: "RegressionProblem" = None) -> RegressionEstimate:
+    """Least squares, rows weighted by each segment's residual level
+    (re-estimated twice), τ_v by golden section."""
+    problem = problem or RegressionProblem(meas)
+    weights = np.ones(meas.n)
     tau = 0.02
     for _ in range(2):
-        tau = best_tau()
-        _, resid, _ = solve(tau)
+        tau = problem.best_tau(weights)
+        _, resid, _ = problem.solve(tau, weights)
         rms = np.sqrt(np.mean(resid**2, axis=0))
         weights = 1.0 / np.maximum(rms, 1e-12 * max(rms.max(), 1e-300))
-    theta, resid, _ = solve(tau)
-    return RegressionEstimate(
-        stiffness=theta[:n], damping=theta[n:2 * n], actuator_gain=theta[2 * n:3 * n],
-        viscous_friction=float(theta[3 * n]), coulomb_friction=float(theta[3 * n + 1]),
-        valve_time_constant=tau, residual_rms=np.sqrt(np.mean(resid**2, axis=0)),
-        samples=len(times))
+    theta, resid, _ = problem.solve(tau, weights)
+    est = problem.estimate(theta, resid, tau)
+    est.weights = weights
+    return est
+
+
+def refine_by_instruments(problem: "RegressionProblem", estimate: RegressionEstimate,
+                          simulate_q) -> RegressionEstimate:
+    """One instrumental-variables pass: the regressors q, q̇ of the smoothed
+    mocap carry its noise, which the SG filter correlates with the q̈ on the
+    right side; least squares is then biased, at the light distal segments
+    by a factor 2-3 in the scale of (k_i, d_i, α_i). The same columns from a
+    noise-free simulation of the record at `estimate` (simulate_q(estimate)
+    -> (grid, n) q, or None when it cannot run) are uncorrelated with that
+    noise: Zᵀ A θ = Zᵀ y is consistent. τ_v and the row weights stay."""
+    q_sim = simulate_q(estimate)
+    if q_sim is None:
+        return estimate
+    weights = getattr(estimate, "weights", np.ones(problem.n))
+    inst = problem.smoothed(q_sim)
+    try:
+        theta, resid, _ = problem.solve(estimate.valve_time_constant, weights, instruments=inst)
+    except np.linalg.LinAlgError:
+        return estimate
+    est = problem.estimate(theta, resid, estimate.valve_time_constant)
+    est.weights = weights
+    est.method = "instrumental variables"
+    return est
+

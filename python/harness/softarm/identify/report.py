@@ -33,7 +33,15 @@ def robot_yaml(result: IdentificationResult) -> str:
     k, d, a = result.stiffness, result.damping, result.actuator_gain
     b, mu, tau = result.viscous_friction, result.coulomb_friction, result.valve_time_constant
     stamp = datetime.datetime.now().astimezone().isoformat(timespec="seconds")
-    lines = [
+    warning = [] if result.converged else [
+        "# NOT CONVERGED: written with --force. The output-error fit stopped "
+        f"({fit.stop_reason}) after",
+        f"# {fit.search_simulations} of its {fit.budget} simulations before its convergence criteria "
+        "held: these values",
+        "# are where the search stopped, not an identification, and the intervals below do not",
+        "# describe their error (identification.converged: false).",
+    ]
+    lines = warning + [
         f"# Identified by `softarm identify` from {meas.source} ({stamp}):",
         f"# output-error fit of {meas.duration:.1f} s of mocap ({len(meas.index)} frames) to the",
         "# recorded valve commands; lengths, masses, inertias, gravity and base are copied",
@@ -51,10 +59,16 @@ def robot_yaml(result: IdentificationResult) -> str:
         "",
         "# What the fit says about itself (not read by the controller).",
         "identification:",
+        f"  converged: {'true' if result.converged else 'false'}"
+        + ("" if result.converged else f"            # stopped: {fit.stop_reason}"),
+        f"  simulations: {fit.search_simulations}          # of a budget of {fit.budget}",
         f"  log: {_quote(meas.source)}",
         f"  config: {_quote(arm.config_path)}",
         f"  duration: {meas.duration:.6g}             # [s] of mocap fitted",
         f"  frames: {len(meas.index)}",
+        "  interval_method: \"linearised, sd = max(white-noise s^2 (J'J)^-1, Newey-West sandwich)\"",
+        f"  residual_whiteness_p: {fit.whiteness.p_value:.3g}   # autocorrelation test over "
+        f"{len(fit.whiteness.rho)} lags" if fit.whiteness is not None else "",
         f"  stiffness_ci95: [{_g(k.lower)}, {_g(k.upper)}]",
         f"  damping_ci95: [{_g(d.lower)}, {_g(d.upper)}]",
         f"  actuator_gain_ci95: [{_g(a.lower)}, {_g(a.upper)}]",
@@ -90,6 +104,38 @@ def _rows(name: str, unit: str, e: Estimate, nominal: np.ndarray, scale: float) 
     return out
 
 
+def _convergence_line(fit) -> str:
+    from softarm.identify.output_error import GRADIENT_TOLERANCE, STEP_TOLERANCE
+
+    state = "converged" if fit.converged else f"NOT converged ({fit.stop_reason})"
+    return (f"  convergence: {state}: a Gauss-Newton step would gain {fit.predicted_gain:.3g} "
+            f"(< {GRADIENT_TOLERANCE}) in chi2/max(1, s^2) and move a parameter by at most "
+            f"{fit.step_in_sd:.3g} sd (< {STEP_TOLERANCE})")
+
+
+def _interval_lines(fit) -> List[str]:
+    w = fit.whiteness
+    if w is None:
+        return []
+    widened = fit.interval_inflation
+    most = float(np.max(widened)) if widened is not None else 1.0
+    verdict = ("white (no significant autocorrelation)" if w.white else
+               "correlated over time: the intervals are widened by the sandwich covariance")
+    return [
+        "",
+        "  intervals: 95% = estimate x/÷ exp(1.96 sd) (log scale), sd from the linearised fit at "
+        "the optimum;",
+        "    noise model: Gaussian mocap noise, sigma per channel estimated from the record, "
+        "independent between",
+        "    channels; the sd is the larger of the white-noise s^2 (J'J)^-1 and the Newey-West "
+        f"sandwich ({w.lags} lags),",
+        f"    which allows for residuals correlated over time. Residual autocorrelation: lag 1 "
+        f"{w.rho[0]:+.3f} (se {w.se[0]:.3f}),",
+        f"    portmanteau test over {len(w.rho)} lags p = {w.p_value:.3g}: {verdict}; "
+        f"largest widening x{most:.2f}.",
+    ]
+
+
 def format_report(result: IdentificationResult) -> str:
     arm, meas, fit, reg = result.arm, result.measurements, result.fit, result.regression
     lines = [
@@ -100,8 +146,9 @@ def format_report(result: IdentificationResult) -> str:
         f"{len(meas.schedule)} valve command changes",
         f"  mocap noise (from the record): angles {meas.angle_noise:.2e} rad, positions "
         f"{meas.position_noise:.2e} m",
-        f"  fit: regression start, then output error ({fit.simulations} simulations, "
-        f"{fit.iterations} iterations)",
+        f"  fit: start from the {fit.start}, then output error: {fit.search_simulations} "
+        f"simulations of a budget of {fit.budget} ({fit.iterations} iterations)",
+        _convergence_line(fit),
         "",
         "  estimate, 95% interval, relative sd, config value (change):",
         "  (the scale of k, d, alpha is fixed by the config's masses through the inertia: masses",
@@ -125,6 +172,17 @@ def format_report(result: IdentificationResult) -> str:
         f"{fit.position_rms / meas.position_noise:.3f})",
         f"  regression start: k {_g(reg.stiffness)}, d {_g(reg.damping)}, alpha {_g(reg.actuator_gain)}",
     ]
+    lines += _interval_lines(fit)
+    if not result.converged:
+        lines += [
+            "",
+            f"  NOT CONVERGED ({fit.stop_reason}): the search stopped before its convergence "
+            "criteria held;",
+            "  the values above are where it stopped, not an identification, and their intervals "
+            "do not",
+            "  describe their error. Record a longer pulse train, or check the config's lengths "
+            "and masses.",
+        ]
     if not result.explains_the_record:
         lines += [
             "",

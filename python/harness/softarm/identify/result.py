@@ -51,6 +51,13 @@ class IdentificationResult:
         return self.arm.n
 
     @property
+    def converged(self) -> bool:
+        """The output-error search met its convergence criteria within its
+        budget (output_error.py); otherwise the estimates are where the
+        search stopped and the intervals do not describe their error."""
+        return bool(self.fit.converged)
+
+    @property
     def explains_the_record(self) -> bool:
         """The fit is down to (near) the mocap noise: the model accounts for
         the record and the intervals mean what they say."""
