@@ -209,9 +209,9 @@ def test_white_residuals_are_reported_white():
 @pytest.fixture(scope="module")
 def short_record(tmp_path_factory):
     d = tmp_path_factory.mktemp("unconverged")
-    truth = draw_arm(401, 3)
+    truth = draw_arm(401, 2)
     log = d / "run.lcmlog"
-    write_simulation_log(simulate(truth, 5.0, train_seed=4, sim_seed=5, noise=2.0, dropout=0.05),
+    write_simulation_log(simulate(truth, 4.0, train_seed=4, sim_seed=5, noise=2.0, dropout=0.05),
                          log)
     return dict(truth=truth, log=log, known=robot_yaml(d / "robot.yaml", truth), dir=d)
 
@@ -232,6 +232,7 @@ def test_a_fit_out_of_budget_exits_4_and_writes_only_with_force(short_record, ca
     # --force writes it, marked, and still exits 4.
     assert cli_main(["identify", str(log), "--config", str(known), "--out", str(out), "--quiet",
                      "--max-simulations", "12", "--force"]) == 4
+    assert "written anyway" in capsys.readouterr().err
     text = out.read_text()
     assert text.startswith("# NOT CONVERGED")
     assert "\n  converged: false" in text
@@ -240,11 +241,13 @@ def test_a_fit_out_of_budget_exits_4_and_writes_only_with_force(short_record, ca
     # The C++ robot loader takes it (it reads `robot` only), directly and as
     # a controller config's robot_file.
     loaded = softarm.load_robot_config(str(out))
-    assert loaded["segments"] == 3
+    assert loaded["segments"] == 2
     controller = d / "controller.yaml"
     base = (repo_root / "config" / "controller.yaml").read_text()
     import re
-    controller.write_text(re.sub(r"(?m)^robot_file:.*$", f'robot_file: "{out}"', base))
+    text = re.sub(r"(?m)^robot_file:.*$", f'robot_file: "{out}"', base)
+    text = text.replace("body_ids: [-1, 1, 2, 3, 4, 5]", "body_ids: [-1, 1, 2]")
+    controller.write_text(text)
     np.testing.assert_allclose(softarm.Controller(str(controller)).actuator_gain,
                                loaded["actuator_gain"])
     # With its budget, the same record converges and is written as converged.

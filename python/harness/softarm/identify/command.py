@@ -128,8 +128,8 @@ def run_from_args(args: argparse.Namespace) -> int:
     elif not result.converged:
         fit = result.fit
         code, problem = 4, (
-            f"the fit did not converge ({'budget of' if fit.stop_reason == 'budget' else 'stalled after'}"
-            f" {fit.search_simulations} of {fit.budget} simulations; a Gauss-Newton step would "
+            f"the fit did not converge ({'out of budget' if fit.stop_reason == 'budget' else 'stalled'}"
+            f" after {fit.search_simulations} simulations, budget {fit.budget}; a Gauss-Newton step would "
             f"still gain {fit.predicted_gain:.3g} in chi2 and move a parameter by "
             f"{fit.step_in_sd:.3g} sd): the estimates are not an answer")
     if problem is not None and not args.force:
