@@ -95,8 +95,17 @@ def test_a_wall_clock_surface_run_passes_and_is_judged_on_the_plants_run(tmp_pat
 
     def edit(doc):
         doc["clock"] = "wall"
-        doc["duration"] = 7.0
+        doc["duration"] = 8.0
         doc["runs"] = [r for r in doc["runs"] if r["name"] == "wall"]
+        # Real time on a shared VM: a stall of the whole machine (hypervisor
+        # steal, tens of ms) must not end the run in a stale-mocap FAULT. This
+        # test is about running and judging a wall-clock run; the fault timing
+        # is tested in the lockstep (test_daemon_time.py, test_daemon_faults.py).
+        doc["controller_overrides"]["controller.safety.mocap_timeout"] = 0.5
+        # ... and a 200 Hz loop, whose 5 ms period rides through the stalls of
+        # a few ms such a machine has even when idle (a 1 kHz loop there misses
+        # a quarter of its deadlines; the lockstep tests run it at 1 kHz).
+        doc["controller_overrides"]["controller.rate"] = 200.0
 
     result = run(scenario_copy(tmp_path, "surface_following", edit, "wall"), tmp_path / "wall")
     assert result.passed, result.checks

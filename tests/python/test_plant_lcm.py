@@ -144,10 +144,13 @@ CONTROLLER = textwrap.dedent(r"""
 """)
 
 
-def run_scenario(tmp, plant_args, controller=None, timeout=60, recorder=None):
+def run_scenario(tmp, plant_args, controller=None, timeout=60, recorder=None, ack=True):
     """Logger, optional controller, then the plant, in one private namespace.
-    recorder: the softarm-recorder binary, in the lockstep (--ack; give the
-    plant --recorder), instead of Debian's lcm-logger outside it.
+    recorder: the softarm-recorder binary instead of Debian's lcm-logger; with
+    ack, in the lockstep (give the plant --recorder). lcm-logger 1.3.1 drops
+    what it lags behind on (seen here: 8 of 501 plant states of a 0.5 s wall
+    run on a loaded machine); softarm-recorder keeps a deep subscription queue
+    and, in the lockstep, cannot lag.
 
     Returns (plant return code, plant stderr, wall seconds the plant ran)."""
     tmp.mkdir(parents=True, exist_ok=True)
@@ -159,8 +162,8 @@ def run_scenario(tmp, plant_args, controller=None, timeout=60, recorder=None):
         ctl = (f"{sys.executable} {tmp}/controller.py '{URL}' {tmp}/controller.json {tmp}/ready "
                f"{N} {chambers} {stop_after} {mode} 2>{tmp}/controller.err & CTL=$!\n"
                f"for i in $(seq 200); do [ -f {tmp}/ready ] && break; sleep 0.05; done\n")
-    logger = (f"{recorder} --ack --lcm-url='{URL}' --output {tmp}/logger.lcmlog" if recorder is not None
-              else f"$RT lcm-logger -q --lcm-url='{URL}' {tmp}/logger.lcmlog")
+    logger = (f"$RT {recorder} {'--ack' if ack else ''} --lcm-url='{URL}' --output {tmp}/logger.lcmlog"
+              if recorder is not None else f"$RT lcm-logger -q --lcm-url='{URL}' {tmp}/logger.lcmlog")
     script = textwrap.dedent(f"""\
         ip link set lo up && ip route add 224.0.0.0/4 dev lo || exit 90
         # lcm-logger keeps a short per-subscription queue and drops when it
@@ -360,7 +363,7 @@ def test_wall_clock_and_sigterm(tmp_path, plant_binary, netns):
         tmp_path / "wall",
         [plant_binary, "--config", config, "--clock", "wall", "--lcm-url", f"'{URL}'",
          "--duration", 0.5, "--csv", tmp_path / "wall.csv"],
-        controller=(2 * N, -1, "wall"))
+        controller=(2 * N, -1, "wall"), recorder=plant_binary.parent / "softarm-recorder", ack=False)
     assert rc == 0, err
     assert 0.45 < seconds < 2.0  # it ran in real time
     states = [plant_state_t.decode(d) for c, d, _ in read_log(tmp_path / "wall" / "logger.lcmlog")

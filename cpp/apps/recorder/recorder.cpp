@@ -66,7 +66,8 @@ void Recorder::record(const lcm_recv_buf_t* rbuf, const char* channel) {
 void Recorder::acknowledge(const lcm_recv_buf_t* rbuf) {
   const auto* p = static_cast<const uint8_t*>(rbuf->data);
   if (rbuf->data_size < 24 || bigEndian64(p) != softarm::sim_clock_t::getHash()) return;
-  flush();  // "recorded" means in the file, not in a stdio buffer
+  // Received and written to the log (its stdio buffer: flushed on quiet, every
+  // 1000 events and at exit) — out of the socket, so nothing can overflow.
   softarm::recorder_ack_t ack{};
   ack.utime = bigEndian64(p + 8);
   ack.seq = bigEndian64(p + 16);

@@ -33,7 +33,7 @@ class Recorder {
   int64_t events() const { return events_; }
   int64_t acks() const { return acks_; }
   bool failed() const { return failed_; }  // a write or an ack failed
-  // Flushes the log to the file (the acks flush too).
+  // Flushes the log writer to the file (the loop does so on quiet, every 1000 events and at exit).
   void flush();
 
  private:
