@@ -352,3 +352,22 @@ def test_a_log_that_ends_before_its_schedule_is_refused(small_log, capsys):
     with pytest.raises(IdentificationError, match=r"truncated log: .* PRESSURE tasks"):
         identify(path, Arm.from_config(str(small_log["known"])))
     assert len(read_log(path).pressure_task_utime) == len(tasks)
+
+    # A sim run's tasks ride in its clocks (SPEC 4): the same schedule inside
+    # SOFTARM_SIM_CLOCK messages (a re-sent clock carries them again, counted once).
+    from softarm.sim_clock_t import sim_clock_t
+    path = d / "tasks_in_clocks.lcmlog"
+    log = lcm.EventLog(str(path), "w", overwrite=True)
+    for k, msg in enumerate(tasks):
+        clock = sim_clock_t()
+        clock.seq, clock.utime = k, msg.utime
+        clock.tasks, clock.num_tasks = [msg], 1
+        for _ in range(2 if k == 0 else 1):
+            log.write_event(0, "SOFTARM_SIM_CLOCK", clock.encode())
+    for ts, ch, data in events:
+        if ts <= 2_000_000:
+            log.write_event(ts, ch, data)
+    log.close()
+    assert len(read_log(path).pressure_task_utime) == len(tasks)
+    with pytest.raises(IdentificationError, match=r"truncated log: .* PRESSURE tasks"):
+        identify(path, Arm.from_config(str(small_log["known"])))

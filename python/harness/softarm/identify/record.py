@@ -7,8 +7,8 @@ the daemon in PRESSURE task mode). Only what a real rig would also record is
 read: <prefix>VALVE_CMD (the pressures sent to the valves, held until the
 next command), <prefix>MOCAP (the frames, stamped with their capture time)
 and <prefix>CONTACT (to refuse records in which the arm touched something).
-The plant's ground truth (PLANT_STATE) is never used. <prefix>TASK is read
-for its PRESSURE tasks only: a closed-loop pulse train's schedule, which a
+The plant's ground truth (PLANT_STATE) is never used. <prefix>TASK (and, in a
+sim run, the tasks riding in <prefix>SIM_CLOCK) is read for its PRESSURE tasks only: a closed-loop pulse train's schedule, which a
 complete record covers (see measurement.py).
 
 A log is checked for integrity before it is read (:func:`check_log_integrity`):
@@ -138,6 +138,7 @@ def read_log(path: PathLike, channel_prefix: str = "SOFTARM_") -> Record:
 
     from softarm.contact_sensor_t import contact_sensor_t
     from softarm.mocap_frame_t import mocap_frame_t
+    from softarm.sim_clock_t import sim_clock_t
     from softarm.task_command_t import task_command_t
     from softarm.valve_command_t import valve_command_t
 
@@ -145,9 +146,10 @@ def read_log(path: PathLike, channel_prefix: str = "SOFTARM_") -> Record:
     if not os.path.isfile(path):
         raise IdentificationError(f"{path}: no such log file")
     expected_events = check_log_integrity(path)
-    mocap_ch, valve_ch, contact_ch, task_ch = (
-        channel_prefix + c for c in ("MOCAP", "VALVE_CMD", "CONTACT", "TASK"))
+    mocap_ch, valve_ch, contact_ch, task_ch, clock_ch = (
+        channel_prefix + c for c in ("MOCAP", "VALVE_CMD", "CONTACT", "TASK", "SIM_CLOCK"))
     task_utime: List[int] = []
+    clock_seqs = set()  # a sim run's tasks ride in its clocks (re-sent clocks carry them again)
     frames: List[tuple] = []
     cmd_utime: List[int] = []
     cmd_p: List[List[float]] = []
@@ -182,6 +184,11 @@ def read_log(path: PathLike, channel_prefix: str = "SOFTARM_") -> Record:
                     msg = task_command_t.decode(event.data)
                     if msg.mode == task_command_t.MODE_PRESSURE:
                         task_utime.append(msg.utime)
+                elif event.channel == clock_ch and int.from_bytes(event.data[24:28], "big", signed=True) > 0:
+                    msg = sim_clock_t.decode(event.data)
+                    if msg.seq not in clock_seqs:
+                        clock_seqs.add(msg.seq)
+                        task_utime.extend(t.utime for t in msg.tasks if t.mode == task_command_t.MODE_PRESSURE)
             except ValueError as e:
                 if isinstance(e, IdentificationError):
                     raise
