@@ -23,6 +23,7 @@ const char* channelWhat(InputChannel c) {
     case InputChannel::kContact: return "contact: message rejected";
     case InputChannel::kTask: return "task: message rejected";
     case InputChannel::kSimClock: return "sim_clock: message rejected";
+    case InputChannel::kCount: break;
   }
   return "input rejected";
 }
@@ -121,25 +122,16 @@ void InputChannels::task(const void* data, size_t size) {
   ++task_count_;
 }
 
-namespace {
-int64_t bigEndian(const uint8_t* p, int bytes) {
-  uint64_t v = 0;
-  for (int i = 0; i < bytes; ++i) v = (v << 8) | p[i];
-  return bytes == 4 ? static_cast<int64_t>(static_cast<int32_t>(static_cast<uint32_t>(v)))
-                    : static_cast<int64_t>(v);
-}
-}  // namespace
-
 void InputChannels::simClock(const void* data, size_t size) {
   if (size > kClockBytes) return wireReject(InputChannel::kSimClock, WireError::kTooMany);
-  const WireError e = checkSimClock(data, size);
+  SimClockFields fields;
+  const WireError e = checkSimClock(data, size, &fields);
   if (e != WireError::kNone) return wireReject(InputChannel::kSimClock, e);
   std::memcpy(clock_.bytes.data(), data, size);
   clock_.size = size;
-  const uint8_t* p = clock_.bytes.data() + 8;  // after the fingerprint: utime, seq, num_tasks
-  clock_header_.utime = bigEndian(p, 8);
-  clock_header_.seq = bigEndian(p + 8, 8);
-  clock_header_.num_tasks = static_cast<int32_t>(bigEndian(p + 16, 4));
+  clock_header_.utime = fields.utime;
+  clock_header_.seq = fields.seq;
+  clock_header_.num_tasks = fields.num_tasks;
   clock_header_.received_ns = monotonicNs();
   clock_pending_ = true;
 }

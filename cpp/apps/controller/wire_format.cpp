@@ -32,6 +32,14 @@ class Cursor {
     advance(static_cast<size_t>(bytes));
     return true;
   }
+  bool int64(int64_t* out) {
+    if (left_ < kInt64) return false;
+    uint64_t v = 0;
+    for (size_t i = 0; i < kInt64; ++i) v = (v << 8) | p_[i];
+    std::memcpy(out, &v, sizeof v);
+    advance(kInt64);
+    return true;
+  }
   bool int32(int32_t* out) {
     if (left_ < kInt32) return false;
     const uint32_t v = (uint32_t{p_[0]} << 24) | (uint32_t{p_[1]} << 16) | (uint32_t{p_[2]} << 8) | p_[3];
@@ -128,11 +136,12 @@ WireError checkTaskBody(Cursor& c) {
 
 }  // namespace
 
-WireError checkSimClock(const void* data, size_t size) {
+WireError checkSimClock(const void* data, size_t size, SimClockFields* fields) {
   Cursor c(data, size);
   if (size < kFingerprint) return WireError::kTruncated;
   if (!c.fingerprint(softarm::sim_clock_t::getHash())) return WireError::kBadFingerprint;
-  if (!c.skip(2 * kInt64)) return WireError::kTruncated;  // utime, seq
+  int64_t utime = 0, seq = 0;
+  if (!c.int64(&utime) || !c.int64(&seq)) return WireError::kTruncated;
   int32_t tasks = 0;
   if (!c.int32(&tasks)) return WireError::kTruncated;
   if (tasks < 0) return WireError::kBadCount;
@@ -140,7 +149,9 @@ WireError checkSimClock(const void* data, size_t size) {
   for (int32_t k = 0; k < tasks; ++k) {
     if (WireError e = checkTaskBody(c); e != WireError::kNone) return e;
   }
-  return done(c);
+  if (WireError e = done(c); e != WireError::kNone) return e;
+  if (fields != nullptr) *fields = SimClockFields{utime, seq, tasks};
+  return WireError::kNone;
 }
 
 WireError checkTaskCommand(const void* data, size_t size) {

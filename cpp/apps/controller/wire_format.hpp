@@ -31,7 +31,12 @@ inline constexpr size_t kMaxMocapFrameBytes = 8 + 8 + 4 + static_cast<size_t>(kM
 
 WireError checkMocapFrame(const void* data, size_t size);
 WireError checkContactSensor(const void* data, size_t size);
-WireError checkSimClock(const void* data, size_t size);
+// The fixed fields of a sim_clock_t, read by the layout check (no decode).
+struct SimClockFields {
+  int64_t utime = 0, seq = 0;
+  int32_t num_tasks = 0;
+};
+WireError checkSimClock(const void* data, size_t size, SimClockFields* fields = nullptr);
 WireError checkTaskCommand(const void* data, size_t size);
 
 }  // namespace softarm::daemon

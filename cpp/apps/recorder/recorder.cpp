@@ -15,12 +15,6 @@ namespace {
 // it short, this only makes sure a burst outside it (a flood of tasks) is kept.
 constexpr int kQueueCapacity = 100000;
 
-int64_t bigEndian64(const uint8_t* p) {
-  uint64_t v = 0;
-  for (int i = 0; i < 8; ++i) v = (v << 8) | p[i];
-  return static_cast<int64_t>(v);
-}
-
 }  // namespace
 
 Recorder::Recorder(lcm_t* lcm, const std::string& path, const std::string& prefix, bool ack)
@@ -61,21 +55,25 @@ void Recorder::record(const lcm_recv_buf_t* rbuf, const char* channel) {
   if (ack_ && clock_channel_ == channel) acknowledge(rbuf);
 }
 
-// The clock's utime and seq follow its 8-byte fingerprint; a message on the
-// clock channel that is not a sim_clock_t is recorded but not acknowledged.
+// A message on the clock channel that is not a sim_clock_t is recorded but
+// not acknowledged.
 void Recorder::acknowledge(const lcm_recv_buf_t* rbuf) {
-  const auto* p = static_cast<const uint8_t*>(rbuf->data);
-  if (rbuf->data_size < 24 || bigEndian64(p) != softarm::sim_clock_t::getHash()) return;
+  const int size = static_cast<int>(rbuf->data_size);
+  try {
+    if (clock_.decode(rbuf->data, 0, size) != size) return;
+  } catch (...) {
+    return;  // a count the generated decoder refused
+  }
   // Received and written to the log (its stdio buffer: flushed on quiet, every
   // 1000 events and at exit) — out of the socket, so nothing can overflow.
   softarm::recorder_ack_t ack{};
-  ack.utime = bigEndian64(p + 8);
-  ack.seq = bigEndian64(p + 16);
+  ack.utime = clock_.utime;
+  ack.seq = clock_.seq;
   ack.events = events_;
   uint8_t buffer[64];
-  const int size = ack.getEncodedSize();
-  if (size > static_cast<int>(sizeof buffer) || ack.encode(buffer, 0, size) != size ||
-      lcm_publish(lcm_, ack_channel_.c_str(), buffer, static_cast<unsigned int>(size)) != 0) {
+  const int ack_size = ack.getEncodedSize();
+  if (ack_size > static_cast<int>(sizeof buffer) || ack.encode(buffer, 0, ack_size) != ack_size ||
+      lcm_publish(lcm_, ack_channel_.c_str(), buffer, static_cast<unsigned int>(ack_size)) != 0) {
     if (!failed_) std::fprintf(stderr, "softarm-recorder: publishing %s failed\n", ack_channel_.c_str());
     failed_ = true;
     return;

@@ -19,6 +19,8 @@
 #include <cstdint>
 #include <string>
 
+#include "softarm/sim_clock_t.hpp"
+
 namespace softarm::recorder {
 
 class Recorder {
@@ -44,6 +46,7 @@ class Recorder {
   lcm_t* lcm_;
   lcm_eventlog_t* log_ = nullptr;
   lcm_subscription_t* subscription_ = nullptr;
+  softarm::sim_clock_t clock_;  // the clock being acknowledged, decoded
   std::string clock_channel_, ack_channel_;
   bool ack_;
   int64_t events_ = 0, acks_ = 0;

@@ -18,7 +18,8 @@ from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
-__all__ = ["RunLog", "Transition", "plant_log_beside", "read_log", "STATE_NAMES", "TASK_MODE_NAMES"]
+__all__ = ["RunLog", "Transition", "clock_tasks", "plant_log_beside", "read_log", "STATE_NAMES",
+           "TASK_MODE_NAMES"]
 
 STATE_NAMES = {0: "IDLE", 1: "APPROACHING", 2: "EXPLORING", 3: "ARRIVED", 4: "FAULT", 5: "TRACKING",
                6: "HOLDING", 7: "PRESSURE"}
@@ -91,6 +92,21 @@ class RunLog:
                 and t.time >= after]
 
 
+def clock_tasks(data: bytes, seen_seqs: set) -> list:
+    """The tasks an encoded sim_clock_t carries (SPEC 4: a sim run's tasks ride in
+    the clock of their tick), once per seq: a re-sent clock carries them again.
+    Decoded only when it carries any (num_tasks follows fingerprint, utime, seq)."""
+    if int.from_bytes(data[24:28], "big", signed=True) <= 0:
+        return []
+    from softarm.sim_clock_t import sim_clock_t
+
+    clock = sim_clock_t.decode(data)
+    if clock.seq in seen_seqs:
+        return []
+    seen_seqs.add(clock.seq)
+    return list(clock.tasks)
+
+
 def plant_log_beside(path: "os.PathLike[str] | str") -> Optional[str]:
     """The plant's own record of a harness run (<stem>.plant.lcmlog beside the bus log)."""
     p = os.fspath(path)
@@ -110,7 +126,6 @@ def read_log(path: "os.PathLike[str] | str", plant_log: "os.PathLike[str] | str 
 
     from softarm.controller_status_t import controller_status_t
     from softarm.plant_state_t import plant_state_t
-    from softarm.sim_clock_t import sim_clock_t
     from softarm.task_command_t import task_command_t
     from softarm.valve_command_t import valve_command_t
 
@@ -132,11 +147,8 @@ def read_log(path: "os.PathLike[str] | str", plant_log: "os.PathLike[str] | str 
         elif channel == "SOFTARM_TASK":
             m = task_command_t.decode(event.data)
             tasks.append((m.utime, m))
-        elif channel == "SOFTARM_SIM_CLOCK" and int.from_bytes(event.data[24:28], "big", signed=True) > 0:
-            clock = sim_clock_t.decode(event.data)  # decoded only when it carries tasks
-            if clock.seq not in clock_seqs:  # a re-sent clock carries the same tasks
-                clock_seqs.add(clock.seq)
-                tasks.extend((m.utime, m) for m in clock.tasks)
+        elif channel == "SOFTARM_SIM_CLOCK":
+            tasks.extend((m.utime, m) for m in clock_tasks(event.data, clock_seqs))
     bus_seqs = {s.seq for s in states}
     bus_missing = (max(bus_seqs) - min(bus_seqs) + 1 - len(bus_seqs)) if bus_seqs else 0
     if plant_log is not None:

@@ -138,7 +138,7 @@ def read_log(path: PathLike, channel_prefix: str = "SOFTARM_") -> Record:
 
     from softarm.contact_sensor_t import contact_sensor_t
     from softarm.mocap_frame_t import mocap_frame_t
-    from softarm.sim_clock_t import sim_clock_t
+    from softarm.logs import clock_tasks
     from softarm.task_command_t import task_command_t
     from softarm.valve_command_t import valve_command_t
 
@@ -184,11 +184,9 @@ def read_log(path: PathLike, channel_prefix: str = "SOFTARM_") -> Record:
                     msg = task_command_t.decode(event.data)
                     if msg.mode == task_command_t.MODE_PRESSURE:
                         task_utime.append(msg.utime)
-                elif event.channel == clock_ch and int.from_bytes(event.data[24:28], "big", signed=True) > 0:
-                    msg = sim_clock_t.decode(event.data)
-                    if msg.seq not in clock_seqs:
-                        clock_seqs.add(msg.seq)
-                        task_utime.extend(t.utime for t in msg.tasks if t.mode == task_command_t.MODE_PRESSURE)
+                elif event.channel == clock_ch:
+                    task_utime.extend(t.utime for t in clock_tasks(event.data, clock_seqs)
+                                      if t.mode == task_command_t.MODE_PRESSURE)
             except ValueError as e:
                 if isinstance(e, IdentificationError):
                     raise
