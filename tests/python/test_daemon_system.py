@@ -183,7 +183,9 @@ def test_wall_clock_status_fields_and_timing(session, tmp_path):
         assert len(getattr(end, name)) == N, name
     assert len(end.pressures) == 2 * N
     np.testing.assert_allclose(end.q_ref, [-0.1] * N)
-    assert end.task_mode == 1 and end.tick > 2000  # MODE_CURVATURE
+    # MODE_CURVATURE; two seconds of 1 kHz deadlines, each a tick or a counted
+    # overrun (a stalled machine skips deadlines: the overrun check below).
+    assert end.task_mode == 1 and end.tick + end.overruns > 2000
     assert 0.0 <= end.mocap_age < 1.0  # fresh: within the (relaxed) timeout
     assert end.transitions_total >= end.num_transitions == len(end.transitions) >= 1
     assert end.transitions[-1].reason == "task CURVATURE"
