@@ -15,7 +15,7 @@ APT_PACKAGES=(
   build-essential cmake pkg-config git
   libeigen3-dev pybind11-dev libgtest-dev libbenchmark-dev libyaml-cpp-dev libcli11-dev
   liblcm-dev liblcm-bin liblcm-java libjchart2d-java libglib2.0-dev
-  libsundials-dev default-jdk-headless
+  libsundials-dev default-jdk-headless libmodbus-dev
   iproute2 util-linux procps
 )
 missing=()
