@@ -95,7 +95,7 @@ class ScenarioResult:
 class _Monitor:
     """The harness's own LCM side: the run's clock, the daemon's status, the task channel."""
 
-    def __init__(self, url: str, clock: str):
+    def __init__(self, url: str, clock: str, valves: bool = False):
         import lcm
 
         from softarm.controller_status_t import controller_status_t
@@ -112,6 +112,8 @@ class _Monitor:
         self.transitions: Dict[tuple, Any] = {}
         self.new_transitions: List[Any] = []
         self.wall_start: Optional[float] = None
+        self.valve_state = None  # the bridge's last SOFTARM_VALVE_STATE (runs through the valve chain)
+        self.valve_states = 0
 
         def on_status(_channel, data):
             s = controller_status_t.decode(data)
@@ -130,9 +132,17 @@ class _Monitor:
                 self._last_seq = c.seq
                 self.clock_tasks.extend(c.tasks)
 
+        def on_valve_state(_channel, data):
+            from softarm.valve_state_t import valve_state_t
+
+            self.valve_state = valve_state_t.decode(data)
+            self.valve_states += 1
+
         self._subs = [self.lcm.subscribe("SOFTARM_STATUS", on_status)]
         if clock == "sim":
             self._subs.append(self.lcm.subscribe("SOFTARM_SIM_CLOCK", on_clock))
+        if valves:
+            self._subs.append(self.lcm.subscribe("SOFTARM_VALVE_STATE", on_valve_state))
 
     def now(self) -> Optional[float]:
         """The run's time [s]: the sim clock, or wall seconds since the plant started."""
@@ -205,6 +215,8 @@ class Harness:
             "recorder": paths.binary("softarm-recorder"),
             "logger": paths.system_program("lcm-logger", "liblcm-bin"),
         }
+        if any(p.valves is not None for p in prepared):
+            binaries["valves"] = paths.binary("softarm-valves")
         result = ScenarioResult(scenario, directory, {})
         for p in prepared:
             result.runs[p.run.name] = self.run_prepared(p, binaries)
@@ -220,6 +232,13 @@ class Harness:
         if "E_reduction" in acceptance and not {acceptance["E_reduction"]["baseline"],
                                                 acceptance["E_reduction"]["improved"]} <= names:
             del acceptance["E_reduction"]  # a partial run (only=...) cannot compare
+        if "E_within" in acceptance:
+            within = acceptance["E_within"]
+            compared = [r for r in within["runs"] if r in names]
+            if within["reference"] not in names or not compared:
+                del acceptance["E_within"]
+            else:
+                acceptance["E_within"] = {**within, "runs": compared}
         result.checks = M.check_acceptance(scenario.experiment, acceptance, runs,
                                            epsilon if scenario.experiment == "surface" else None)
         if self.plots and scenario.experiment == "curvature" and len(result.runs) > 1:
@@ -266,7 +285,10 @@ class Harness:
                      + f" (wall clock: it is outside any lockstep); the metrics use the plant's own log "
                      f"({_plant_log(log_path).name})")
         analysis.metrics.update({"network": description, "wall_seconds": wall, "sim_seconds": sim_end,
-                                 "clock": p.scenario.clock, "seed": p.run.seed})
+                                 "clock": p.scenario.clock, "seed": p.run.seed,
+                                 "valves": p.run.valves or "direct"})
+        if p.valves is not None:
+            analysis.metrics["valve_bridge_counters"] = p.valve_counters
         write_json(p.directory / "metrics.json", analysis.metrics)
         result.analysis = analysis
         return result
@@ -295,7 +317,7 @@ class Harness:
             with Supervisor(p.directory, self.grace, on_start=self.started.append) as sup:
                 self.last_supervisor = sup
                 try:
-                    monitor = _Monitor(_with_receive_buffer(net.url), p.scenario.clock)
+                    monitor = _Monitor(_with_receive_buffer(net.url), p.scenario.clock, p.valves is not None)
                     sim_end = self._supervise(p, binaries, log_path, net.url, sup, monitor, say)
                     return net.description, sim_end
                 finally:
@@ -343,6 +365,9 @@ class Harness:
             if not recorder.realtime:
                 say("warning: lcm-logger runs without real-time priority (SCHED_FIFO not permitted): the "
                     "log may miss messages (metrics.json counts missing plant states)")
+        chain = None
+        if p.valves is not None:
+            chain = self._start_valve_chain(p, binaries, url, sup, monitor, failed, say)
         # Wall clock: the loop and the plant keep their deadlines on a busy
         # machine under SCHED_FIFO (where permitted; the sim lockstep needs none).
         controller = sup.start("softarm-controller", [binaries["controller"], "--config", p.controller_config,
@@ -362,8 +387,8 @@ class Harness:
         monitor.wall_start = time.monotonic()
         if not sim:
             monitor.utime0 = int(time.time() * 1e6)
-        say(f"started {recorder.name}, softarm-controller and softarm-plant ({scenario.clock} clock, "
-            f"{scenario.duration:g} s, seed {run.seed})")
+        say(f"started {recorder.name}, softarm-controller{' (watching the valve bridge)' if chain else ''} and "
+            f"softarm-plant ({scenario.clock} clock, {scenario.duration:g} s, seed {run.seed})")
         pending = [] if sim else list(p.messages)
         labels = {t.message.id: t.label for t in p.messages}
         next_progress = self.progress_every
@@ -394,7 +419,7 @@ class Harness:
                 next_progress += self.progress_every
             if not plant.running():
                 break
-            for child in (controller, recorder):
+            for child in (controller, recorder, *(chain or ())):
                 if not child.running():
                     raise failed("stopped during the run", child)
             if time.monotonic() > deadline:
@@ -414,6 +439,8 @@ class Harness:
         # The recorder writes asynchronously: let it write the last messages.
         _wait_settled(log_path, 0.15, 3.0)
         rc_controller = sup.stop("softarm-controller")
+        if chain:
+            self._stop_valve_chain(p, chain, sup, monitor, failed, say)
         _wait_settled(log_path, 0.1, 2.0)
         rc_recorder = sup.stop(recorder.name)
         if rc_controller != 0:
@@ -423,6 +450,52 @@ class Harness:
             raise failed("the recorder failed", recorder)
         say(f"done: {scenario.duration:g} s simulated in {wall:.1f} s wall")
         return scenario.duration if sim else sim_end
+
+
+    # -- the valve-terminal chain (softarm.chains.valve_terminal) -------------------------------
+    def _start_valve_chain(self, p: PreparedRun, binaries, url: str, sup: Supervisor, monitor: _Monitor,
+                           failed, say) -> tuple:
+        """The emulator, then the bridge; returns both once the bridge exchanges cyclically."""
+        from softarm.chains import valve_terminal as chain
+        from softarm.valve_state_t import valve_state_t as VS
+
+        port = chain.free_port()
+        chain.write_config(p.valves, p.directory, port)
+        emulator = sup.start("valve-emulator", chain.emulator_argv(p.valves, port, url), fifo_priority=12)
+        if not chain.wait_listening(port, 20.0, emulator.running):
+            raise failed(f"the valve-terminal emulator did not listen on 127.0.0.1:{port}", emulator)
+        bridge = sup.start("softarm-valves", [binaries["valves"], "--config", p.valves.config_path,
+                                              "--lcm-url", url], fifo_priority=18)
+        end = time.monotonic() + 15.0
+        while monitor.valve_state is None or monitor.valve_state.connection != VS.CONNECTION_RUNNING:
+            monitor.pump(0.05)
+            interrupt.check()
+            if not bridge.running():
+                raise failed("the valve bridge did not start", bridge)
+            if time.monotonic() > end:
+                raise failed("the valve bridge reported no cyclic exchange (SOFTARM_VALVE_STATE, connection "
+                             "RUNNING) within 15 s", bridge)
+        say(f"valves: softarm-valves ({p.valves.profile}) drives the emulated terminal on 127.0.0.1:{port}; "
+            f"the plant takes the terminal's pressures (valve lag {p.valves.time_constant:g} s, once)")
+        return emulator, bridge
+
+    def _stop_valve_chain(self, p: PreparedRun, chain: tuple, sup: Supervisor, monitor: _Monitor,
+                          failed, say) -> None:
+        """The bridge first (SIGTERM: vent, the profile's shut-down sequence, exit 0), then the terminal."""
+        emulator, bridge = chain
+        monitor.pump(0.05)
+        last = monitor.valve_state
+        rc_bridge = sup.stop("softarm-valves")
+        rc_emulator = sup.stop("valve-emulator")
+        if rc_bridge != 0:
+            raise failed(f"softarm-valves exited with {rc_bridge} on SIGTERM", bridge)
+        if rc_emulator != 0:
+            raise failed(f"the valve-terminal emulator exited with {rc_emulator} on SIGTERM", emulator)
+        if last is not None:
+            counters = dict(zip(last.counter_names, last.counter_values))
+            p.valve_counters = counters
+            shown = ", ".join(f"{k} {v}" for k, v in counters.items() if v)
+            say(f"valves: {monitor.valve_states} states from the bridge; its counters: {shown or 'all zero'}")
 
 
 def write_task_schedule(path: Path, tasks: Sequence[Any]) -> Path:

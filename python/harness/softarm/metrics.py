@@ -245,6 +245,13 @@ def check_acceptance(experiment: str, acceptance: Dict[str, Any], runs: Dict[str
         if "max_E" in acceptance:
             for name, m in runs.items():
                 add("E [rad]", name, m["E"], f"<= {acceptance['max_E']:g}", m["E"] <= acceptance["max_E"])
+        if "E_within" in acceptance:
+            w = acceptance["E_within"]
+            reference = runs[w["reference"]]["E"]
+            for name in w["runs"]:
+                deviation = abs(runs[name]["E"] - reference) / reference if reference > 0 else math.inf
+                add(f"E vs {w['reference']} (relative)", name, deviation, f"<= {w['fraction']:g}",
+                    deviation <= w["fraction"])
     elif experiment == "surface":
         for name, m in runs.items():
             if "arrive_within" in acceptance:

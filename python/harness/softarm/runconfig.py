@@ -56,6 +56,8 @@ class PreparedRun:
     contact: ContactDefaults
     mocap_timeout: float
     messages: List[PlannedTask] = field(default_factory=list)  # in time order
+    valves: Any = None  # softarm.chains.valve_terminal.ValveChain of a run with `valves`, else None
+    valve_counters: Dict[str, int] = field(default_factory=dict)  # the bridge's, at the run's end
 
 
 def _load_yaml(path: Path) -> Dict[str, Any]:
@@ -112,13 +114,26 @@ def prepare_run(scenario: Scenario, run: Run, directory: Path) -> PreparedRun:
     surfaces = {s["name"]: s for s in controller_doc.get("surfaces", []) or []}
     settings = controller_doc["controller"]
     actuation = settings["actuation"]
+    plant_doc = _load_yaml(scenario.plant)
+    valves = None
+    if run.valves is not None:  # the valve-terminal chain: it edits both configs
+        from softarm.chains import valve_terminal
+
+        valves = valve_terminal.prepare(run.valves, scenario.valve_bridge, controller_doc, plant_doc, n,
+                                        float(actuation["p_bias"]), source, f"{run.key}.valves")
+        _dump(controller_path, controller_doc, origin.format(scenario.controller)
+              + "\ncontroller.valves.monitor: on (the run drives the valves through softarm-valves)")
+        try:
+            check = softarm.Controller(str(controller_path))
+        except ValueError as e:
+            raise ScenarioError(f"{source}: {run.key}.valves: the controller config watching the valve "
+                                f"bridge is invalid: {e}") from None
     contact = settings["contact"]
     defaults = ContactDefaults(str(contact["surface"]), np.asarray(contact["x0"], float),
                                np.asarray(contact["x_target"], float), float(contact["delta"]),
                                float(contact["epsilon"]))
 
     # -- plant: the obstacles from the controller's surfaces, overrides, its loader
-    plant_doc = _load_yaml(scenario.plant)
     if run.plant_surfaces is not None:
         chosen = []
         for i, name in enumerate(run.plant_surfaces):
@@ -151,7 +166,7 @@ def prepare_run(scenario: Scenario, run: Run, directory: Path) -> PreparedRun:
     prepared = PreparedRun(scenario, run, directory, controller_path, plant_path, n,
                            float(settings["rate"]), float(actuation["p_bias"]),
                            float(actuation["p_min"]), float(actuation["p_max"]), surfaces, defaults,
-                           float(settings["safety"]["mocap_timeout"]))
+                           float(settings["safety"]["mocap_timeout"]), valves=valves)
     for spec in run.tasks:
         for at, message, label in task_messages(spec, prepared, source):
             prepared.messages.append(PlannedTask(at, spec.key, message, label))

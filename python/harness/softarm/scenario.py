@@ -21,6 +21,7 @@ the dotted key, before any process starts)::
     wall_timeout: 120                 # optional: give up after this many wall seconds
     controller_overrides: {...}       # optional, for every run (a run's own apply after)
     plant_overrides: {...}            # optional, for every run
+    valve_bridge: ../valves.yaml      # optional: softarm-valves' config, for runs with `valves`
     metrics:
       window: [3.0, 12.0]             # curvature: seconds after the task's acceptance
     runs:
@@ -29,6 +30,9 @@ the dotted key, before any process starts)::
         plant_surfaces: [circle]      # optional, replaces the scenario's
         controller_overrides: {controller.impedance.damping: [1.0, 1.0]}   # optional
         plant_overrides: {plant.mocap.dropout: 0.0}                        # optional
+        valves: festo_cpx             # optional (wall clock): the chain daemon -> softarm-valves
+                                      # -> Modbus TCP -> terminal emulator of this profile -> plant
+                                      # (festo_cpx | festo_vtem | generic); absent: the direct path
         tasks:
           - {at: 0.2, mode: curvature, reference: cosine, offset: pi/20,
              amplitude: pi/24, period: 3.0, use_integral: false}
@@ -63,12 +67,14 @@ __all__ = ["ACCEPTANCE_KEYS", "EXPERIMENTS", "Run", "Scenario", "ScenarioError",
 EXPERIMENTS = ("curvature", "surface", "identification")
 TASK_MODES = ("curvature", "impedance", "pressure", "pressure_pulses", "hold", "idle", "reset_fault")
 REFERENCES = ("constant", "cosine", "sampled")
+VALVE_PROFILES = ("festo_cpx", "festo_vtem", "generic")  # softarm-valves' terminal profiles (docs/VALVES.md)
 
 # The acceptance keys of each experiment (all optional) and what they mean.
 ACCEPTANCE_KEYS: Dict[str, Dict[str, str]] = {
     "curvature": {
         "E_reduction": "{baseline: RUN, improved: RUN, at_least: r}: E(improved) <= (1 - r) E(baseline)",
         "max_E": "every run's E [rad] at most this",
+        "E_within": "{reference: RUN, runs: [RUN, ...], fraction: r}: |E(run) - E(reference)| <= r E(reference)",
     },
     "surface": {
         "arrive_within": "ARRIVED at most this many seconds after the task [s]",
@@ -243,6 +249,7 @@ class Run:
     plant_overrides: Dict[str, Tuple[Any, str]]
     plant_surfaces: Optional[List[str]]  # None: the plant config's own surfaces
     plant_surfaces_key: str
+    valves: Optional[str] = None  # terminal profile of the valve chain; None: the direct path
 
 
 @dataclass
@@ -261,6 +268,7 @@ class Scenario:
     runs: List[Run]
     acceptance: Dict[str, Any]
     document: Dict[str, Any]  # the parsed file, as written into the run directory
+    valve_bridge: Optional[Path] = None  # softarm-valves' config (runs with `valves`)
 
     def run(self, name: str) -> Run:
         for r in self.runs:
@@ -322,6 +330,16 @@ def load_scenario(path: "os.PathLike[str] | str") -> Scenario:
         if names.index(r.name) != i:
             raise ScenarioError(f"{source}: runs[{i}].name: {r.name!r} is used twice")
 
+    valve_bridge = _config_path(root, "valve_bridge", path.parent) if root.has("valve_bridge") else None
+    for r in runs:
+        if r.valves is None:
+            continue
+        if clock != "wall":
+            raise ScenarioError(f"{source}: {r.key}.valves: the valve chain runs on the wall clock "
+                                f"(the bridge and the terminal have no simulated time); set clock: wall")
+        if valve_bridge is None:
+            root.fail("valve_bridge", f"is missing: run {r.name!r} drives the valves through softarm-valves, "
+                                      f"which needs its config file")
     acceptance = _load_acceptance(root.section("acceptance", {}), experiment, names)
     if window is not None:
         for r in runs:
@@ -331,7 +349,7 @@ def load_scenario(path: "os.PathLike[str] | str") -> Scenario:
                                             f"run {r.name!r}, beyond duration {duration:g} s")
     root.done()
     return Scenario(path, name, description, experiment, controller, plant, plant_surfaces, clock,
-                    duration, wall_timeout, window, runs, acceptance, document)
+                    duration, wall_timeout, window, runs, acceptance, document, valve_bridge)
 
 
 def _surface_names(section: _Section) -> Optional[List[str]]:
@@ -374,6 +392,7 @@ def _load_run(run: _Section, seed: int, duration: float, common: Tuple[Dict[str,
     plant_overrides = {**common[1], **_overrides(run, "plant_overrides")}
     own_surfaces = _surface_names(run)
     plant_surfaces = (own_surfaces, run.child_key("plant_surfaces")) if own_surfaces is not None else surfaces
+    valves = run.choice("valves", VALVE_PROFILES) if run.has("valves") else None
     tasks_raw = run.items("tasks")
     if not tasks_raw:
         run.fail("tasks", "needs at least one task")
@@ -385,7 +404,7 @@ def _load_run(run: _Section, seed: int, duration: float, common: Tuple[Dict[str,
                                 f"({b.at:g} s after {a.at:g} s)")
     run.done()
     return Run(name, run.key, run_seed, tasks, controller_overrides, plant_overrides, plant_surfaces[0],
-               plant_surfaces[1])
+               plant_surfaces[1], valves)
 
 
 def _load_task(t: _Section, duration: float) -> TaskSpec:
@@ -470,6 +489,21 @@ def _load_acceptance(a: _Section, experiment: str, run_names: List[str]) -> Dict
             r.done()
         if a.has("max_E"):
             out["max_E"] = a.number("max_E", lo=0.0, lo_open=True)
+        if a.has("E_within"):
+            w = a.section("E_within")
+            reference = w.choice("reference", run_names)
+            compared = w.items("runs")
+            key = w.child_key("runs")
+            if not compared:
+                w.fail("runs", "needs at least one run")
+            for i, name in enumerate(compared):
+                if name not in run_names or name == reference:
+                    raise ScenarioError(f"{a.source}: {key}[{i}]: must be a run other than the reference "
+                                        f"(one of: {', '.join(n for n in run_names if n != reference)}), "
+                                        f"got {name!r}")
+            out["E_within"] = {"reference": reference, "runs": list(compared),
+                               "fraction": w.number("fraction", lo=0.0, lo_open=True)}
+            w.done()
     elif experiment == "surface":
         if a.has("arrive_within"):
             out["arrive_within"] = a.number("arrive_within", lo=0.0, lo_open=True)
