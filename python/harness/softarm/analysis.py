@@ -99,19 +99,23 @@ def write_json(path: Path, document: Any) -> Path:
 def analyze(log_path: Path, experiment: Optional[str] = None, window: Optional[Tuple[float, float]] = None,
             controller_config: Optional[Path] = None, plant_config: Optional[Path] = None,
             out_dir: Optional[Path] = None, name: str = "run", plots: bool = True,
-            log: Optional[RunLog] = None, sent_tasks: Optional[List[Any]] = None) -> Analysis:
+            log: Optional[RunLog] = None, sent_tasks: Optional[List[Any]] = None,
+            ground_truth: Optional[bool] = None) -> Analysis:
     """Metrics (and plots) of one log; writes metrics.json and the PNGs into out_dir
     (default: beside the log).
 
     sent_tasks: the task_command_t messages the harness sent, used for any the
     log lacks (the logger can drop a message; the daemon had it all the same).
+    ground_truth: False for a real arm's log (the daemon's estimate is the
+    record, whatever else is on the bus); None: from the log (softarm.logs.read_log).
     """
     import softarm
 
     log_path = Path(log_path)
     out_dir = Path(out_dir) if out_dir is not None else log_path.parent
     out_dir.mkdir(parents=True, exist_ok=True)
-    log = log if log is not None else read_log(log_path)
+    log = log if log is not None else read_log(log_path, plant_log=... if ground_truth is not False else None,
+                                               ground_truth=ground_truth)
     tasks_not_logged = 0
     if sent_tasks is not None:
         logged = {m.encode() for _, m in log.tasks}
@@ -155,6 +159,7 @@ def analyze(log_path: Path, experiment: Optional[str] = None, window: Optional[T
     else:
         raise ValueError(f"unknown experiment {experiment!r}")
     m["log"] = str(log_path)
+    m["ground_truth"] = log.ground_truth  # False: a real arm, the metrics are of the daemon's estimate
     m["channels"] = log.counts
     m["missing_plant_states"] = log.missing_plant_states
     m["tasks_not_in_log"] = tasks_not_logged

@@ -220,42 +220,8 @@ class Harness:
         result = ScenarioResult(scenario, directory, {})
         for p in prepared:
             result.runs[p.run.name] = self.run_prepared(p, binaries)
-        self._conclude(result, prepared)
+        conclude(result, prepared, self.plots)
         return result
-
-    def _conclude(self, result: ScenarioResult, prepared: List[PreparedRun]) -> None:
-        scenario = result.scenario
-        runs = {k: r.metrics for k, r in result.runs.items()}
-        epsilon = prepared[0].contact.epsilon if prepared else None
-        names = set(runs)
-        acceptance = dict(scenario.acceptance)
-        if "E_reduction" in acceptance and not {acceptance["E_reduction"]["baseline"],
-                                                acceptance["E_reduction"]["improved"]} <= names:
-            del acceptance["E_reduction"]  # a partial run (only=...) cannot compare
-        if "E_within" in acceptance:
-            within = acceptance["E_within"]
-            compared = [r for r in within["runs"] if r in names]
-            if within["reference"] not in names or not compared:
-                del acceptance["E_within"]
-            else:
-                acceptance["E_within"] = {**within, "runs": compared}
-        result.checks = M.check_acceptance(scenario.experiment, acceptance, runs,
-                                           epsilon if scenario.experiment == "surface" else None)
-        if self.plots and scenario.experiment == "curvature" and len(result.runs) > 1:
-            from softarm.plots import plot_curvature
-
-            result.plots.append(plot_curvature(
-                {k: (r.analysis.log, r.metrics) for k, r in result.runs.items()},
-                result.directory / "comparison.png"))
-        write_json(result.directory / "metrics.json", {
-            "scenario": scenario.name,
-            "scenario_file": str(scenario.path),
-            "experiment": scenario.experiment,
-            "runs": runs,
-            "checks": result.checks,
-            "passed": result.passed,
-        })
-        (result.directory / "table.txt").write_text(result.table() + "\n\n" + M.format_checks(result.checks) + "\n")
 
     # -- one run ------------------------------------------------------------------------------
     def run_prepared(self, p: PreparedRun, binaries: Dict[str, Path]) -> RunResult:
@@ -496,6 +462,45 @@ class Harness:
             p.valve_counters = counters
             shown = ", ".join(f"{k} {v}" for k, v in counters.items() if v)
             say(f"valves: {monitor.valve_states} states from the bridge; its counters: {shown or 'all zero'}")
+
+
+def conclude(result: ScenarioResult, prepared: List[PreparedRun], plots: bool = True,
+             extra: Optional[Dict[str, Any]] = None) -> None:
+    """The scenario's acceptance over the runs it ran (a comparison needs both
+    of its runs), the comparison plot, metrics.json and table.txt."""
+    scenario = result.scenario
+    runs = {k: r.metrics for k, r in result.runs.items()}
+    epsilon = prepared[0].contact.epsilon if prepared else None
+    names = set(runs)
+    acceptance = dict(scenario.acceptance)
+    if "E_reduction" in acceptance and not {acceptance["E_reduction"]["baseline"],
+                                            acceptance["E_reduction"]["improved"]} <= names:
+        del acceptance["E_reduction"]  # a partial run (only=...) cannot compare
+    if "E_within" in acceptance:
+        within = acceptance["E_within"]
+        compared = [r for r in within["runs"] if r in names]
+        if within["reference"] not in names or not compared:
+            del acceptance["E_within"]
+        else:
+            acceptance["E_within"] = {**within, "runs": compared}
+    result.checks = M.check_acceptance(scenario.experiment, acceptance, runs,
+                                       epsilon if scenario.experiment == "surface" else None)
+    if plots and scenario.experiment == "curvature" and len(result.runs) > 1:
+        from softarm.plots import plot_curvature
+
+        result.plots.append(plot_curvature(
+            {k: (r.analysis.log, r.metrics) for k, r in result.runs.items()},
+            result.directory / "comparison.png"))
+    write_json(result.directory / "metrics.json", {
+        "scenario": scenario.name,
+        "scenario_file": str(scenario.path),
+        "experiment": scenario.experiment,
+        **(extra or {}),
+        "runs": runs,
+        "checks": result.checks,
+        "passed": result.passed,
+    })
+    (result.directory / "table.txt").write_text(result.table() + "\n\n" + M.format_checks(result.checks) + "\n")
 
 
 def write_task_schedule(path: Path, tasks: Sequence[Any]) -> Path:

@@ -2,8 +2,9 @@
 
 Exit codes: 0 success (every acceptance check passed), 1 an acceptance check
 failed, 2 a bad scenario / missing binary / bad argument (one clear line),
-3 a run failed (a process misbehaved: its stderr is shown), 130 interrupted
-(Ctrl-C or SIGTERM: every process was stopped first).
+3 a run failed (a process misbehaved: its stderr is shown), 4 refused (--hardware:
+no daemon on the bus, another arm, not confirmed — nothing was sent), 130
+interrupted (Ctrl-C or SIGTERM: every process was stopped first; --hardware: IDLE sent).
 """
 
 from __future__ import annotations
@@ -37,7 +38,11 @@ def add_subcommands(sub) -> None:
                      help="the run directory (default: runs/<timestamp>-<scenario>/)")
     run.add_argument("--lcm-url", default=None,
                      help="with --network host: the LCM URL (default: a random port), e.g. to watch "
-                          "with `softarm spy --lcm-url URL`")
+                          "with `softarm spy --lcm-url URL`; with --hardware: the arm's bus")
+    run.add_argument("--hardware", action="store_true",
+                     help="on a real arm (SPEC 12): the scenario's tasks to the daemon on --lcm-url; starts no "
+                          "plant or daemon, asks first (or --yes), records with lcm-logger, IDLE on Ctrl-C")
+    run.add_argument("--yes", action="store_true", help="--hardware: do not ask for confirmation")
 
     plot = sub.add_parser("plot", help="metrics and plots of a log (a .lcmlog, a run directory or a "
                                        "scenario directory of the harness)")
@@ -66,6 +71,7 @@ def _fail(code: int, message: str) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
+    from softarm.hardware import HardwareRefused
     from softarm.harness import HarnessError
     from softarm.paths import MissingBinary
     from softarm.scenario import ScenarioError
@@ -82,6 +88,8 @@ def run(args: argparse.Namespace) -> int:
             return _dispatch(args)
     except (ScenarioError, MissingBinary, FileNotFoundError) as e:
         return _fail(2, str(e))
+    except HardwareRefused as e:
+        return _fail(4, f"refused: {e}")
     except HarnessError as e:
         if interrupt.interrupted():
             return _fail(130, "interrupted: every process of the run was stopped")
@@ -118,9 +126,19 @@ def _run_scenario(args: argparse.Namespace) -> int:
         if unknown:
             return _fail(2, f"{scenario.path}: no run {unknown[0]!r} (runs: "
                             f"{', '.join(r.name for r in scenario.runs)})")
-    harness = Harness(progress=print, network_mode=args.network, plots=not args.no_plots,
-                      host_url=args.lcm_url)
-    result = harness.run(scenario, directory=args.out, only=args.runs)
+    if args.hardware:
+        from softarm.hardware import run_hardware
+
+        if not args.lcm_url:
+            return _fail(2, "--hardware needs --lcm-url URL: the bus of the arm's daemon and bridges")
+        result = run_hardware(scenario, args.lcm_url, yes=args.yes, directory=args.out, only=args.runs,
+                              plots=not args.no_plots)
+    else:
+        if args.yes:
+            return _fail(2, "--yes is for --hardware")
+        harness = Harness(progress=print, network_mode=args.network, plots=not args.no_plots,
+                          host_url=args.lcm_url)
+        result = harness.run(scenario, directory=args.out, only=args.runs)
     print()
     print(result.table())
     if result.checks:

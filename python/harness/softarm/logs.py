@@ -81,6 +81,10 @@ class RunLog:
     statuses_after_end: int = 0  # statuses after the plant's last state (left out)
     missing_plant_states: int = 0  # gaps of the bus log (lcm-logger's)
     plant_log: Optional[str] = None  # where the truth and the applied commands came from
+    # False: a log of a real arm (softarm run --hardware): no plant, the "truth"
+    # arrays hold the daemon's estimate from its statuses (q, x, in_contact,
+    # force, commanded pressures) and penetration is NaN (nothing measures it).
+    ground_truth: bool = True
 
     def state_name(self, k: int) -> str:
         return STATE_NAMES.get(int(self.state[k]), str(self.state[k]))
@@ -116,12 +120,15 @@ def plant_log_beside(path: "os.PathLike[str] | str") -> Optional[str]:
     return candidate if os.path.isfile(candidate) else None
 
 
-def read_log(path: "os.PathLike[str] | str", plant_log: "os.PathLike[str] | str | None" = ...) -> RunLog:
+def read_log(path: "os.PathLike[str] | str", plant_log: "os.PathLike[str] | str | None" = ...,
+             ground_truth: Optional[bool] = None) -> RunLog:
     """A run's log. The bus log (lcm-logger's) gives the daemon's status and the
     tasks; the plant's own log, when there (default: found beside), gives the
     ground truth and the valve commands applied — written by the plant as it
     runs, it misses nothing, where the logger may drop a burst under load.
-    missing_plant_states counts what the bus log lacks."""
+    missing_plant_states counts what the bus log lacks. ground_truth=False: a
+    real arm's log (no plant): the daemon's estimate stands in (RunLog.ground_truth);
+    None: so when the log holds no plant state and no plant log is beside it."""
     import lcm
 
     from softarm.controller_status_t import controller_status_t
@@ -158,6 +165,10 @@ def read_log(path: "os.PathLike[str] | str", plant_log: "os.PathLike[str] | str 
                 states.append(plant_state_t.decode(event.data))
             elif event.channel == "SOFTARM_VALVE_CMD":
                 valves.append(valve_command_t.decode(event.data))
+    if ground_truth is None:
+        ground_truth = bool(states) or plant_log is not None
+    if not ground_truth:
+        return _estimate_log(path, counts, statuses, valves, tasks)
     if not states:
         raise ValueError(f"{path}: no SOFTARM_PLANT_STATE in the log (was the plant running?)")
     n = states[0].num_segments
@@ -186,22 +197,9 @@ def read_log(path: "os.PathLike[str] | str", plant_log: "os.PathLike[str] | str 
     last_counters = dict(zip(statuses[-1].counter_names, statuses[-1].counter_values)) if statuses else {}
     tasks = sorted((((u - utime0) * 1e-6, m) for u, m in tasks), key=lambda x: x[0])
 
-    transitions: Dict[Tuple[int, int, int, str], Transition] = {}
-    for st in statuses:
-        for tr in st.transitions:
-            key = (tr.utime, tr.from_state, tr.to_state, tr.reason)
-            if key not in transitions:
-                if tr.utime > utime_end:
-                    continue
-                transitions[key] = Transition((tr.utime - utime0) * 1e-6, STATE_NAMES.get(tr.from_state, str(tr.from_state)),
-                                              STATE_NAMES.get(tr.to_state, str(tr.to_state)), tr.reason)
-    ordered = sorted(transitions.values(), key=lambda t: t.time)
+    ordered = _transitions(statuses, utime0, utime_end, -(2 ** 63))
 
-    def arr(items, attr, width=None, dtype=float):
-        if not items:
-            return np.zeros((0,) if width is None else (0, width), dtype=dtype)
-        return np.array([getattr(m, attr) for m in items], dtype=dtype)
-
+    arr = _arr
     return RunLog(
         path=path, n=n, counts=dict(counts),
         status_time=(arr(statuses, "utime") - utime0) * 1e-6,
@@ -221,6 +219,62 @@ def read_log(path: "os.PathLike[str] | str", plant_log: "os.PathLike[str] | str 
         valve_mode=arr(cmds, "mode", dtype=int), valve_pressures=arr(cmds, "pressures", 2 * n),
         tasks=tasks, missing_plant_states=missing, plant_log=os.fspath(plant_log) if plant_log else None,
         utime0=utime0, statuses_after_end=len(after_end))
+
+
+def _arr(items, attr, width=None, dtype=float) -> np.ndarray:
+    """One field of decoded messages as an array ((0,) or (0, width) when there are none)."""
+    if not items:
+        return np.zeros((0,) if width is None else (0, width), dtype=dtype)
+    return np.array([getattr(m, attr) for m in items], dtype=dtype)
+
+
+def _transitions(statuses, utime0: int, utime_end: int, utime_from: int) -> List[Transition]:
+    """The state transitions the statuses report, once each, from utime_from to
+    utime_end, in seconds since utime0."""
+    transitions: Dict[Tuple[int, int, int, str], Transition] = {}
+    for st in statuses:
+        for tr in st.transitions:
+            key = (tr.utime, tr.from_state, tr.to_state, tr.reason)
+            if key not in transitions and utime_from <= tr.utime <= utime_end:
+                transitions[key] = Transition((tr.utime - utime0) * 1e-6, STATE_NAMES.get(tr.from_state, str(tr.from_state)),
+                                              STATE_NAMES.get(tr.to_state, str(tr.to_state)), tr.reason)
+    return sorted(transitions.values(), key=lambda t: t.time)
+
+
+def _estimate_log(path: str, counts: Counter, statuses: list, valves: list, tasks: list) -> RunLog:
+    """A real arm's log: no plant states; the daemon's statuses are the record.
+    The run starts with the first status (the arm was there before the log)."""
+    if not statuses:
+        raise ValueError(f"{path}: no SOFTARM_STATUS in the log (was a daemon running on that bus?)")
+    statuses = sorted(statuses, key=lambda st: st.utime)
+    n = statuses[0].num_segments
+    utime0, utime_end = int(statuses[0].utime), int(statuses[-1].utime)
+    cmd_by_seq = {}
+    for v in valves:
+        cmd_by_seq.setdefault(v.seq, v)
+    cmds = [cmd_by_seq[k] for k in sorted(cmd_by_seq)]
+
+    arr = _arr
+    time = (arr(statuses, "utime") - utime0) * 1e-6
+    x = arr(statuses, "x", 2)
+    return RunLog(
+        path=path, n=n, counts=dict(counts), status_time=time, state=arr(statuses, "state", dtype=int),
+        task_mode=arr(statuses, "task_mode", dtype=int),
+        q=arr(statuses, "q", n), q_ref=arr(statuses, "q_ref", n), tau=arr(statuses, "tau", n),
+        tau_filtered=arr(statuses, "tau_filtered", n), integral_q=arr(statuses, "integral_q", n),
+        x=x, x_d=arr(statuses, "x_d", 2), n_par=arr(statuses, "n_par", 2),
+        status_in_contact=arr(statuses, "in_contact", dtype=bool),
+        fault_reasons=sorted({st.fault_reason for st in statuses if st.fault_reason}),
+        transitions=_transitions(statuses, utime0, utime_end, utime0),
+        last_counters=dict(zip(statuses[-1].counter_names, statuses[-1].counter_values)),
+        truth_time=time, truth_seq=arr(statuses, "tick", dtype=np.int64), truth_q=arr(statuses, "q", n),
+        truth_dq=arr(statuses, "dq", n), tip=np.column_stack([x, np.zeros(len(x))]),
+        contact_force=arr(statuses, "contact_force", 2), in_contact=arr(statuses, "in_contact", dtype=bool),
+        penetration=np.full(len(statuses), np.nan), chamber_pressures=arr(statuses, "pressures", 2 * n),
+        valve_time=(arr(cmds, "utime") - utime0) * 1e-6, valve_seq=arr(cmds, "seq", dtype=np.int64),
+        valve_mode=arr(cmds, "mode", dtype=int), valve_pressures=arr(cmds, "pressures", 2 * n),
+        tasks=sorted((((u - utime0) * 1e-6, m) for u, m in tasks), key=lambda e: e[0]),
+        missing_plant_states=0, plant_log=None, utime0=utime0, ground_truth=False)
 
 
 def _events(path: str):

@@ -180,8 +180,10 @@ def surface_metrics(log: RunLog, surfaces: Dict[str, Dict[str, Any]], default_su
         "final_tangential_error_estimate": tangential_est,
         "final_distance_to_target": float(np.linalg.norm(tip - x_t)),
         "final_signed_distance": float(closest.signed_distance),
-        "max_penetration": float(log.penetration.max()),
-        "max_penetration_exploring": float(explore_pen.max()) if len(explore_pen) else 0.0,
+        # A real arm's log has no penetration measurement (None: not known).
+        "max_penetration": float(log.penetration.max()) if log.ground_truth else None,
+        "max_penetration_exploring": ((float(explore_pen.max()) if len(explore_pen) else 0.0)
+                                      if log.ground_truth else None),
         "final_in_contact": bool(log.in_contact[-1]),
         "faults": log.fault_reasons,
         "transitions": [tr.as_dict() for tr in log.transitions],
@@ -273,7 +275,7 @@ def check_acceptance(experiment: str, acceptance: Dict[str, Any], runs: Dict[str
             if limit is not None:
                 add("final tangential error [m]", name, m["final_tangential_error"], f"<= {limit:g}",
                     m["final_tangential_error"] <= limit)
-            if "max_penetration" in acceptance:
+            if "max_penetration" in acceptance and m["max_penetration"] is not None:
                 add("max penetration [m]", name, m["max_penetration"],
                     f"<= {acceptance['max_penetration']:g}", m["max_penetration"] <= acceptance["max_penetration"])
     else:

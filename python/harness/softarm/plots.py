@@ -70,7 +70,8 @@ def plot_curvature(runs: Dict[str, Tuple[RunLog, Dict[str, Any]]], path: Path) -
     axes[-1, 0].set_xlabel("time since the task [s]")
     axes[-1, 1].set_xlabel("time since the task [s]")
     summary = ", ".join(f"{name}: E = {m['E']:.4f} rad" for name, (_, m) in runs.items())
-    fig.suptitle(f"Curvature tracking (plant truth q; shaded: the window of E)\n{summary}", fontsize=10)
+    source = "plant truth" if first_log.ground_truth else "the daemon's estimate: a real arm"
+    fig.suptitle(f"Curvature tracking (q: {source}; shaded: the window of E)\n{summary}", fontsize=10)
     fig.legend(*_handles(axes[0, 0], axes[0, 1]), loc="upper center", ncol=5, fontsize=8,
                bbox_to_anchor=(0.5, 0.955), frameon=False)
     fig.tight_layout(rect=(0, 0, 1, 0.935))
@@ -122,7 +123,8 @@ def plot_surface(log: RunLog, m: Dict[str, Any], path: Path) -> Path:
                              gridspec_kw={"height_ratios": [2, 2, 2, 1.2]})
     for j, label in enumerate(("x", "y")):
         ax = axes[j]
-        ax.plot(tt, log.tip[t_sel, j], "k", lw=1.0, label=f"tip {label} (plant truth)")
+        if log.ground_truth:  # else the "truth" is the estimate itself
+            ax.plot(tt, log.tip[t_sel, j], "k", lw=1.0, label=f"tip {label} (plant truth)")
         ax.plot(st, log.x[s_sel, j], "C0", lw=0.9, alpha=0.8, label=f"{label} (estimate)")
         ax.plot(st, log.x_d[s_sel, j], "C3--", lw=1.2, label=f"{label}_d (set point)")
         ax.axhline(m["x_target"][j], color="C2", lw=0.8, ls=":", label=f"x_t {label}")
@@ -139,7 +141,8 @@ def plot_surface(log: RunLog, m: Dict[str, Any], path: Path) -> Path:
     ax.set_yticklabels([STATE_NAMES.get(s, str(s)) for s in shown], fontsize=8)
     contact = log.in_contact[t_sel].astype(float)
     ax2 = ax.twinx()
-    ax2.fill_between(tt, 0, contact, step="post", color="C1", alpha=0.25, label="true contact")
+    ax2.fill_between(tt, 0, contact, step="post", color="C1", alpha=0.25,
+                     label="true contact" if log.ground_truth else "contact (daemon)")
     ax2.set_ylim(0, 4)
     ax2.set_yticks([])
     ax2.legend(fontsize=7, loc="upper left")
@@ -152,8 +155,9 @@ def plot_surface(log: RunLog, m: Dict[str, Any], path: Path) -> Path:
     arrival = m["arrival_time"]
     fig.suptitle(f"Surface following on the {m['surface']} (Algorithm 1): contact after "
                  f"{_s(m['contact_time'])}, ARRIVED after {_s(arrival)}\nfinal tangential error "
-                 f"{1e3 * m['final_tangential_error']:.2f} mm, max penetration "
-                 f"{1e3 * m['max_penetration']:.2f} mm (plant truth)", fontsize=10)
+                 f"{1e3 * m['final_tangential_error']:.2f} mm"
+                 + (f", max penetration {1e3 * m['max_penetration']:.2f} mm (plant truth)" if log.ground_truth
+                    else " (the daemon's estimate: a real arm)"), fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
