@@ -12,6 +12,7 @@ void bindCurvature(py::module_& m);
 void bindImpedance(py::module_& m);
 void bindPlant(py::module_& m);
 void bindController(py::module_& m);
+void bindCommissioning(py::module_& m);
 }
 
 PYBIND11_MODULE(_core, m) {
@@ -31,4 +32,5 @@ PYBIND11_MODULE(_core, m) {
   softarm::bindImpedance(m);
   softarm::bindPlant(m);
   softarm::bindController(m);
+  softarm::bindCommissioning(m);
 }

@@ -15,8 +15,8 @@ __all__ += ["MocapEstimator", "MocapRejection"]
 __all__ += ["CurvatureController", "CurvatureReference", "PressureMapping", "TorqueFilter"]
 __all__ += ["ContactConfig", "ContactSource", "ContactState", "ContactStateMachine"]
 __all__ += ["ImpedanceController", "ImpedanceGains", "Surface", "SurfacePoint"]
-from softarm._core import Controller
-__all__ += ["Controller"]
+from softarm._core import Controller, commissioning_problem, config_hash
+__all__ += ["Controller", "commissioning_problem", "config_hash"]
 from softarm.simulate import Simulation, simulate  # noqa: E402 (needs _core)
 from softarm import lcmtypes  # noqa: E402,F401 (binds softarm.<type>_t to the LCM classes)
 __all__ += ["Simulation", "simulate"]
