@@ -86,3 +86,12 @@ controller:
     task_timeout: 1.0        # a task stamped longer ago is refused [s]
     action: vent             # hold (last safe pressures) | vent (p_bias everywhere)
     recovery: automatic      # automatic (fresh mocap) | reset (RESET_FAULT task)
+  valves:                    # watching the valve bridge (softarm-valves, docs/VALVES.md)
+    # monitor: subscribe SOFTARM_VALVE_STATE; CURVATURE / IMPEDANCE / PRESSURE
+    # tasks are refused until a state with pressures read back has arrived,
+    # and FAULT when the bridge is stale or a chamber stays away from its
+    # setpoint. Wall clock only (a sim-clock daemon with monitor on exits 2).
+    monitor: false
+    timeout: 0.1             # no state with a read-back for this long → FAULT [s]
+    tolerance: 20.0          # |actual − setpoint| beyond this is a deviation [kPa]
+    tolerance_time: 0.3      # ... for longer than this → FAULT [s]

@@ -14,7 +14,9 @@
 // start-up (exit 2) — in sim and wall modes a valve command of the wrong size
 // is refused the same way. Exit codes: 0 done or stopped by SIGINT/SIGTERM,
 // 1 integration failure, 2 bad arguments or config, 3 lockstep timeout or LCM
-// failure.
+// failure. With plant.valves.input: terminal (wall clock only) the chamber
+// pressures are the valve terminal's, from <prefix><plant.valves.terminal_channel>,
+// and <prefix>VALVE_CMD is not subscribed.
 #include <signal.h>
 
 #include <CLI/CLI.hpp>
@@ -92,6 +94,11 @@ int main(int argc, char** argv) {
     return fail(2, config_path + ": robot.segments: is " + std::to_string(config.n()) +
                        " but the controller's config has " + std::to_string(*expect_segments) +
                        " segments (--expect-segments)");
+  }
+  if (config.valves.input == softarm::plant::ValveInput::kTerminal && clock != "wall") {
+    // The terminal's emulator regulates in real time; a lockstep cannot wait for it.
+    return fail(2, config_path + ": plant.valves.input: terminal needs --clock wall (the valve "
+                                 "terminal runs in real time), got --clock " + clock);
   }
   if (!lcm_url.empty()) config.lcm.url = lcm_url;
   if (!prefix.empty()) config.lcm.channel_prefix = prefix;

@@ -1,7 +1,9 @@
 #include "softarm/controller.hpp"
 
 #include <algorithm>
+#include <cinttypes>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include "softarm/kinematics.hpp"
@@ -55,6 +57,14 @@ const char* counterName(Counter c) {
     case Counter::kTaskTooOld: return "task.too_old";
     case Counter::kTaskTimeBackwards: return "task.time_backwards";
     case Counter::kFaults: return "faults";
+    case Counter::kValvesAccepted: return "valves.accepted";
+    case Counter::kValvesWrongSize: return "valves.wrong_size";
+    case Counter::kValvesNonFinite: return "valves.non_finite";
+    case Counter::kValvesFuture: return "valves.future";
+    case Counter::kValvesTooOld: return "valves.too_old";
+    case Counter::kValvesTimeBackwards: return "valves.time_backwards";
+    case Counter::kValvesStaleFaults: return "valves.stale_faults";
+    case Counter::kValvesDeviationFaults: return "valves.deviation_faults";
     case Counter::kCount: break;
   }
   return "?";
@@ -65,6 +75,7 @@ const char* toString(Input input) {
     case Input::kMocap: return "mocap";
     case Input::kContact: return "contact";
     case Input::kTask: return "task";
+    case Input::kValves: return "valves";
     case Input::kCount: break;
   }
   return "?";
@@ -113,7 +124,15 @@ constexpr StampReasons kStampReasons[] = {
      "contact: reading older than contact_timeout", "contact: reading before the last accepted one"},
     {"task: stamped ahead of the controller's clock by more than max_clock_skew",
      "task: older than task_timeout", "task: stamped before the last accepted task"},
+    {"valves: state stamped ahead of the controller's clock by more than max_clock_skew",
+     "valves: state older than valves.timeout", "valves: state not after the last accepted one"},
 };
+static_assert(sizeof(kStampReasons) / sizeof(kStampReasons[0]) == static_cast<size_t>(Input::kCount),
+              "one set of stamp reasons per input");
+
+// Logged in the transition log for a deviation fault (the status's reason
+// carries the chamber and values, in a buffer the next such fault reuses).
+constexpr const char* kValveDeviationLogged = "valve pressure away from its setpoint";
 
 }  // namespace
 
@@ -129,8 +148,20 @@ Controller::Controller(const ControllerConfig& config)
       mapping_(config.actuation, 1.0 / config.rate),
       reference_(CurvatureReference::constant(Eigen::VectorXd::Zero(model_.n()))),
       log_(kTransitionLog),
-      mocap_timeout_us_(toMicroseconds(config.safety.mocap_timeout)) {
+      mocap_timeout_us_(toMicroseconds(config.safety.mocap_timeout)),
+      valve_timeout_us_(toMicroseconds(config.valves.timeout)),
+      valve_tolerance_time_us_(toMicroseconds(config.valves.tolerance_time)) {
   const int n = model_.n();
+  deviating_since_.assign(static_cast<size_t>(2 * n), kWithin);
+  deviating_last_.assign(static_cast<size_t>(2 * n), 0);
+  deviating_actual_ = deviating_setpoint_ = Eigen::VectorXd::Zero(2 * n);
+  status_.valve_deviation_time = Eigen::VectorXd::Zero(2 * n);
+  char text[160];
+  std::snprintf(text, sizeof text,
+                "valve bridge stale: no valve state with pressures read back for %.3f s "
+                "(controller.valves.timeout)",
+                config.valves.timeout);
+  valve_stale_text_ = text;
   machines_.reserve(config.surfaces.size());
   for (const NamedSurface& s : config.surfaces) machines_.emplace_back(config.contact, s.surface);
   vent_pressures_ = Eigen::VectorXd::Constant(2 * n, config.actuation.p_bias);
@@ -155,12 +186,70 @@ void Controller::enter(int64_t now, ControllerState to, const char* reason) {
   state_ = to;
 }
 
-void Controller::enterFault(int64_t now, const char* reason) {
+void Controller::enterFault(int64_t now, const char* reason, const char* logged) {
   if (state_ == ControllerState::kFault) return;
+  if (logged == nullptr) logged = reason;
   fault_reason_ = reason;
   count(Counter::kFaults);
-  if (mode_ == TaskMode::kImpedance) machines_[static_cast<size_t>(surface_)].fault(seconds(now), reason);
-  enter(now, ControllerState::kFault, reason);
+  if (mode_ == TaskMode::kImpedance) machines_[static_cast<size_t>(surface_)].fault(seconds(now), logged);
+  enter(now, ControllerState::kFault, logged);
+}
+
+// The tasks that drive the valves: a valve that does not do what it is told
+// makes them wrong. IDLE vents and HOLD holds whatever the valves do.
+bool Controller::valvesWatched() const {
+  return config_.valves.monitor && (mode_ == TaskMode::kCurvature || mode_ == TaskMode::kImpedance ||
+                                    mode_ == TaskMode::kPressure);
+}
+
+// From the receipt of the last state with a read-back (integer µs: exact), so
+// no stamp can make the bridge look fresh.
+bool Controller::valvesStale(int64_t now) const {
+  return !valve_read_seen_ || now - valve_read_receipt_ >= valve_timeout_us_;
+}
+
+int Controller::deviatingChamber() const {
+  for (size_t j = 0; j < deviating_since_.size(); ++j) {
+    if (deviating_since_[j] != kWithin && deviating_last_[j] - deviating_since_[j] > valve_tolerance_time_us_) {
+      return static_cast<int>(j);
+    }
+  }
+  return -1;
+}
+
+bool Controller::anyChamberDeviates() const {
+  for (int64_t since : deviating_since_) {
+    if (since != kWithin) return true;
+  }
+  return false;
+}
+
+const char* Controller::valveRefusal(int64_t now) const {
+  if (!config_.valves.monitor) return nullptr;
+  if (!valve_read_seen_) {
+    return "valves: no valve state with pressures read back from the bridge yet (controller.valves.monitor)";
+  }
+  if (valvesStale(now)) return "valves: valve bridge stale";
+  if (anyChamberDeviates()) return "valves: a chamber's pressure is away from its setpoint";
+  return nullptr;
+}
+
+void Controller::faultOnValves(int64_t now) {
+  if (valvesStale(now)) {
+    count(Counter::kValvesStaleFaults);
+    enterFault(now, valve_stale_text_.c_str());
+    return;
+  }
+  const int j = deviatingChamber();
+  if (j < 0) return;
+  const size_t k = static_cast<size_t>(j);
+  std::snprintf(valve_fault_text_.data(), valve_fault_text_.size(),
+                "chamber %d (segment %d %c): actual %.1f kPa vs setpoint %.1f kPa for %.2f s: leak, "
+                "burst or lost supply",
+                j, j / 2 + 1, j % 2 == 0 ? 'a' : 'b', deviating_actual_[j], deviating_setpoint_[j],
+                1e-6 * static_cast<double>(deviating_last_[k] - deviating_since_[k]));
+  count(Counter::kValvesDeviationFaults);
+  enterFault(now, valve_fault_text_.data(), kValveDeviationLogged);
 }
 
 // Stale once no frame was accepted for mocap_timeout (integer µs: exact).
@@ -173,11 +262,13 @@ bool Controller::needsMocap() const {
 }
 
 // A fault is over when its cause is: fresh mocap again (for the closed-loop
-// tasks) and a finite state estimate.
-bool Controller::faultCleared() const {
+// tasks) and a finite state estimate; with the valve monitor on, a fresh
+// bridge and no chamber away from its setpoint.
+bool Controller::faultCleared(int64_t now) const {
   const bool fresh = estimator_.initialized() && !mocapStale();
   const bool finite = estimator_.q().allFinite() && estimator_.dq().allFinite();
-  return fresh && finite;
+  const bool valves = !config_.valves.monitor || (!valvesStale(now) && !anyChamberDeviates());
+  return fresh && finite && valves;
 }
 
 void Controller::stopTask(int64_t now, const char* reason) {
@@ -244,7 +335,13 @@ const char* Controller::resetFault(int64_t now, int64_t stamp) {
     if (stamp != Task::kUnstamped) accept(Input::kTask, stamp, now);
     return nullptr;
   }
-  if (!faultCleared()) return "fault persists: no fresh mocap";
+  if (!faultCleared(now)) {
+    if (config_.valves.monitor && valvesStale(now)) return "fault persists: valve bridge stale";
+    if (config_.valves.monitor && anyChamberDeviates()) {
+      return "fault persists: a chamber's pressure is away from its setpoint";
+    }
+    return "fault persists: no fresh mocap";
+  }
   if (stamp != Task::kUnstamped) accept(Input::kTask, stamp, now);
   if (mode_ == TaskMode::kImpedance) machines_[static_cast<size_t>(surface_)].clearFault(seconds(now));
   fault_reason_ = "";
@@ -309,6 +406,10 @@ const char* Controller::submitTask(const Task& task, int64_t now) {
                task.pressures.maxCoeff() > config_.actuation.p_max) {
       reason = "pressure task outside [p_min, p_max]";
     }
+  }
+  if (reason == nullptr && (task.mode == TaskMode::kCurvature || task.mode == TaskMode::kImpedance ||
+                            task.mode == TaskMode::kPressure)) {
+    reason = valveRefusal(now);  // a task would drive valves the bridge cannot vouch for
   }
   if (reason) return refuseTask(reason, now);
   count(Counter::kTaskAccepted);
@@ -403,6 +504,47 @@ bool Controller::ingestContact(const ContactReading& reading, int64_t now) {
   return true;
 }
 
+bool Controller::ingestValveState(const Eigen::Ref<const Eigen::VectorXd>& setpoints,
+                                  const Eigen::Ref<const Eigen::VectorXd>& actual, int64_t utime,
+                                  int64_t now) {
+  if (!config_.valves.monitor) return false;
+  const Eigen::Index chambers = static_cast<Eigen::Index>(deviating_since_.size());
+  if (setpoints.size() != chambers || actual.size() != chambers) {
+    reject(Input::kValves, Counter::kValvesWrongSize, "valves: state has the wrong number of chambers", now);
+    return false;
+  }
+  // NaN actual: not read this cycle (skipped); an infinite one is garbage.
+  if (!setpoints.allFinite() || actual.array().isInf().any()) {
+    reject(Input::kValves, Counter::kValvesNonFinite, "valves: non-finite setpoint or actual pressure", now);
+    return false;
+  }
+  if (judgeStamp(Input::kValves, utime, now, config_.valves.timeout, Counter::kValvesFuture,
+                 Counter::kValvesTooOld, Counter::kValvesTimeBackwards, true) != nullptr) {
+    return false;
+  }
+  count(Counter::kValvesAccepted);
+  accept(Input::kValves, utime, now);
+  bool read_back = false;
+  for (Eigen::Index j = 0; j < chambers; ++j) {
+    if (std::isnan(actual[j])) continue;  // neither a deviation nor the end of one
+    read_back = true;
+    const size_t k = static_cast<size_t>(j);
+    if (std::abs(actual[j] - setpoints[j]) > config_.valves.tolerance) {
+      if (deviating_since_[k] == kWithin) deviating_since_[k] = utime;
+      deviating_last_[k] = utime;
+      deviating_actual_[j] = actual[j];
+      deviating_setpoint_[j] = setpoints[j];
+    } else {
+      deviating_since_[k] = kWithin;
+    }
+  }
+  if (read_back) {
+    valve_read_seen_ = true;
+    valve_read_receipt_ = now;
+  }
+  return true;
+}
+
 void Controller::commandPressures(CommandMode mode,
                                   const Eigen::Ref<const Eigen::VectorXd>& pressures) {
   command_.mode = mode;
@@ -494,8 +636,17 @@ const ValveCommand& Controller::tick(int64_t now, const MocapFrame* mocap,
     if (mocapStale()) enterFault(now, "stale mocap");
     else if (!status_.q.allFinite() || !status_.dq.allFinite()) enterFault(now, "non-finite estimate");
   }
+  if (state_ != ControllerState::kFault && valvesWatched()) faultOnValves(now);
+  if (config_.valves.monitor) {
+    status_.valve_age = valve_read_seen_ ? 1e-6 * static_cast<double>(now - valve_read_receipt_)
+                                         : std::numeric_limits<double>::infinity();
+    for (size_t k = 0; k < deviating_since_.size(); ++k) {
+      status_.valve_deviation_time[static_cast<Eigen::Index>(k)] =
+          deviating_since_[k] == kWithin ? 0.0 : 1e-6 * static_cast<double>(deviating_last_[k] - deviating_since_[k]);
+    }
+  }
   if (state_ == ControllerState::kFault && config_.safety.recovery == FaultRecovery::kAutomatic &&
-      !fault_nonfinite_ && faultCleared()) {
+      !fault_nonfinite_ && faultCleared(now)) {
     resetFault(now);
   }
 

@@ -38,6 +38,23 @@ SafetyConfig parseSafety(const detail::YamlSection& s) {
   return c;
 }
 
+ValveMonitorConfig parseValveMonitor(const detail::YamlSection& s, const SafetyConfig& safety) {
+  s.rejectUnknownKeys({"monitor", "timeout", "tolerance", "tolerance_time"});
+  ValveMonitorConfig c;
+  c.monitor = s.booleanOr("monitor", c.monitor);
+  c.timeout = s.numberOr("timeout", c.timeout, 1e-3, 10.0);
+  // As for mocap (SPEC 3): an accepted state stamped max_clock_skew early
+  // holds off the next ones by at most that much, which must stay well
+  // inside the staleness timeout.
+  if (!(safety.max_clock_skew < 0.5 * c.timeout)) {
+    s.fail("timeout", "must be above twice controller.safety.max_clock_skew (" +
+                          std::to_string(2.0 * safety.max_clock_skew) + " s)");
+  }
+  c.tolerance = s.numberOr("tolerance", c.tolerance, 1e-3, 1e4);
+  c.tolerance_time = s.numberOr("tolerance_time", c.tolerance_time, 1e-3, 60.0);
+  return c;
+}
+
 }  // namespace
 
 ControllerConfig loadControllerConfig(const std::string& path) {
@@ -64,7 +81,7 @@ ControllerConfig loadControllerConfig(const std::string& path) {
 
   const detail::YamlSection ctl = root.section("controller");
   ctl.rejectUnknownKeys({"rate", "status_rate", "curvature_limit", "estimator", "curvature",
-                         "impedance", "contact", "filter", "actuation", "safety"});
+                         "impedance", "contact", "filter", "actuation", "safety", "valves"});
   c.rate = ctl.number("rate", 1.0, 100000.0);
   c.status_rate = ctl.number("status_rate", 0.1, c.rate);
   c.curvature_limit = ctl.numberOr("curvature_limit", c.curvature_limit, 1e-3, kInf);
@@ -73,6 +90,7 @@ ControllerConfig loadControllerConfig(const std::string& path) {
   c.filter = parseTorqueFilterConfig(ctl.section("filter"), n);
   c.actuation = parsePressureLimits(ctl.section("actuation"), n, c.robot.actuator_gain);
   c.safety = parseSafety(ctl.section("safety"));
+  if (ctl.has("valves")) c.valves = parseValveMonitor(ctl.section("valves"), c.safety);
 
   const ImpedanceTaskConfig task = parseImpedanceTask(doc, path, n);
   c.impedance = task.gains;

@@ -143,6 +143,13 @@ std::string effectiveConfigYaml(const DaemonConfig& config) {
       << "    action: " << (s.action == SafeAction::kHold ? "hold" : "vent") << "\n"
       << "    recovery: " << (s.recovery == FaultRecovery::kAutomatic ? "automatic" : "reset") << "\n";
 
+  const ValveMonitorConfig& v = c.valves;
+  out << "  valves:\n"
+      << "    monitor: " << (v.monitor ? "true" : "false") << "\n"
+      << "    timeout: " << number(v.timeout) << "\n"
+      << "    tolerance: " << number(v.tolerance) << "\n"
+      << "    tolerance_time: " << number(v.tolerance_time) << "\n";
+
   out << "lcm:\n"
       << "  url: " << quoted(config.lcm.url) << "\n"
       << "  channel_prefix: " << quoted(config.lcm.channel_prefix) << "\n";

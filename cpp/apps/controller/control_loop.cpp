@@ -26,6 +26,7 @@ constexpr std::pair<Input, InputChannel> kControllerInputs[] = {
     {Input::kMocap, InputChannel::kMocap},
     {Input::kContact, InputChannel::kContact},
     {Input::kTask, InputChannel::kTask},
+    {Input::kValves, InputChannel::kValves},
 };
 
 }  // namespace
@@ -39,7 +40,8 @@ ControlLoop::ControlLoop(const DaemonConfig& config, ClockMode clock, LcmBus& bu
       n_(controller_.model().n()),
       channels_(config.lcm.channel_prefix),
       table_(probe_.available()),
-      inputs_(bus.get(), channels_, clock == ClockMode::kSim, counters_, &last_now_utime_),
+      inputs_(bus.get(), channels_, clock == ClockMode::kSim, config.controller.valves.monitor, counters_,
+              &last_now_utime_),
       commands_(bus, channels_.valve_cmd, n_, config.controller.actuation.p_bias),
       status_(bus, channels_.status, n_, table_),
       period_ns_(std::llround(1e9 / config.controller.rate)),
@@ -171,6 +173,12 @@ void ControlLoop::tick(int64_t now_utime, int64_t seq, int64_t start_ns) {
   while (const MocapFrame* frame = inputs_.takeMocap()) controller_.ingestMocap(*frame, now_utime);
   while (const ContactReading* reading = inputs_.takeContact()) {
     controller_.ingestContact(*reading, now_utime);
+  }
+  while (const ValveStateFields* v = inputs_.takeValveState()) {
+    // Maps of the parsed fields: no copy, no allocation.
+    const Eigen::Map<const Eigen::VectorXd> setpoints(v->setpoints.data(), v->num_chambers);
+    const Eigen::Map<const Eigen::VectorXd> actual(v->actual.data(), v->num_chambers);
+    controller_.ingestValveState(setpoints, actual, v->utime, now_utime);
   }
   const ValveCommand& command = controller_.tick(now_utime, nullptr, nullptr);
   const int64_t mocap_utime = controller_.estimator().initialized() ? controller_.estimator().lastFrameUtime() : 0;

@@ -13,8 +13,8 @@
 //         command again without a tick; anything but seq + 1 one period on
 //         (or seq 0 at utime 0 to start) is rejected, see onClock.
 //
-// One tick: queued tasks (decoded, checked, submitted), the newest mocap and
-// contact inputs, Controller::tick, the command published; then, at
+// One tick: queued tasks (decoded, checked, submitted), the queued mocap,
+// contact and (controller.valves.monitor) valve-bridge inputs, Controller::tick, the command published; then, at
 // status_rate on the Controller's clock, the status; and WATCHDOG=1 when due.
 // Inputs are drained without blocking (wall: before the tick; sim: as they
 // arrive, in order, so the inputs published before a clock are in its tick).

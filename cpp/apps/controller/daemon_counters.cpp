@@ -40,6 +40,12 @@ const char* counterName(DaemonCounter c) {
     case DaemonCounter::kSimClockStale: return "sim_clock.stale";
     case DaemonCounter::kSimClockSkippedAhead: return "sim_clock.skipped_ahead";
     case DaemonCounter::kSimClockPeriodMismatch: return "sim_clock.period_mismatch";
+    case DaemonCounter::kValvesBadFingerprint: return "valves.bad_fingerprint";
+    case DaemonCounter::kValvesTruncated: return "valves.truncated";
+    case DaemonCounter::kValvesTrailingBytes: return "valves.trailing_bytes";
+    case DaemonCounter::kValvesBadCount: return "valves.bad_count";
+    case DaemonCounter::kValvesTooManyChambers: return "valves.too_many_chambers";
+    case DaemonCounter::kValvesSuperseded: return "valves.superseded";
     case DaemonCounter::kLoopDrainLimit: return "loop.drain_limit";
     case DaemonCounter::kLcmErrors: return "lcm.errors";
     case DaemonCounter::kHeapAllocations: return "loop.heap_allocations";
@@ -55,6 +61,7 @@ const char* toString(InputChannel channel) {
     case InputChannel::kContact: return "contact";
     case InputChannel::kTask: return "task";
     case InputChannel::kSimClock: return "sim_clock";
+    case InputChannel::kValves: return "valves";
     case InputChannel::kCount: break;
   }
   return "?";
@@ -119,6 +126,14 @@ DaemonCounter wireCounter(InputChannel channel, WireError error) {
       }
     case InputChannel::kCount:
       break;
+    case InputChannel::kValves:
+      switch (error) {
+        case WireError::kBadFingerprint: return D::kValvesBadFingerprint;
+        case WireError::kTruncated: return D::kValvesTruncated;
+        case WireError::kTrailingBytes: return D::kValvesTrailingBytes;
+        case WireError::kTooMany: return D::kValvesTooManyChambers;
+        default: return D::kValvesBadCount;
+      }
     case InputChannel::kSimClock:
       switch (error) {
         case WireError::kBadFingerprint: return D::kSimClockBadFingerprint;

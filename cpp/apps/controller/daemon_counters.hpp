@@ -51,6 +51,12 @@ enum class DaemonCounter : int {
   kSimClockStale,       // rejected: seq below the last one
   kSimClockSkippedAhead,    // rejected: seq beyond the next one
   kSimClockPeriodMismatch,  // rejected: the next seq, but its utime is not one period on
+  kValvesBadFingerprint,
+  kValvesTruncated,
+  kValvesTrailingBytes,
+  kValvesBadCount,
+  kValvesTooManyChambers,
+  kValvesSuperseded,    // dropped unjudged: more states in one period than the queue holds
   kLoopDrainLimit,      // a tick stopped draining at the per-tick message limit
   kLcmErrors,           // lcm_handle / lcm_publish failures
   kHeapAllocations,     // loop thread, outside task handling (only with the allocation probe)
@@ -60,10 +66,11 @@ enum class DaemonCounter : int {
 
 const char* counterName(DaemonCounter c);
 
-// The daemon's input channels (the Controller's three, and the sim clock).
-enum class InputChannel { kMocap, kContact, kTask, kSimClock, kCount };
+// The daemon's input channels (the Controller's mocap, contact, task; the sim
+// clock; the Controller's valves: the valve bridge's states).
+enum class InputChannel { kMocap, kContact, kTask, kSimClock, kValves, kCount };
 inline constexpr size_t kInputChannels = static_cast<size_t>(InputChannel::kCount);
-const char* toString(InputChannel channel);  // "mocap", "contact", "task", "sim_clock"
+const char* toString(InputChannel channel);  // "mocap", "contact", "task", "sim_clock", "valves"
 
 // A rejection text kept in a buffer reserved at construction: recording one
 // of up to kMaxRejectionText characters never allocates.

@@ -23,6 +23,7 @@ const char* channelWhat(InputChannel c) {
     case InputChannel::kContact: return "contact: message rejected";
     case InputChannel::kTask: return "task: message rejected";
     case InputChannel::kSimClock: return "sim_clock: message rejected";
+    case InputChannel::kValves: return "valves: message rejected";
     case InputChannel::kCount: break;
   }
   return "input rejected";
@@ -30,7 +31,7 @@ const char* channelWhat(InputChannel c) {
 
 }  // namespace
 
-InputChannels::InputChannels(lcm_t* lcm, const ChannelNames& names, bool sim_clock,
+InputChannels::InputChannels(lcm_t* lcm, const ChannelNames& names, bool sim_clock, bool valves,
                              DaemonCounters& counters, const int64_t* now_utime)
     : lcm_(lcm), counters_(counters), now_utime_(now_utime) {
   for (RawMessage& m : mocap_) m.bytes.resize(kMaxMocapFrameBytes);
@@ -49,6 +50,7 @@ InputChannels::InputChannels(lcm_t* lcm, const ChannelNames& names, bool sim_clo
   add(names.contact, &InputChannels::onContact);
   add(names.task, &InputChannels::onTask);
   if (sim_clock) add(names.sim_clock, &InputChannels::onSimClock);
+  if (valves) add(names.valve_state, &InputChannels::onValveState);
 }
 
 InputChannels::~InputChannels() {
@@ -66,6 +68,10 @@ void InputChannels::onTask(const lcm_recv_buf_t* rbuf, const char*, void* self) 
 }
 void InputChannels::onSimClock(const lcm_recv_buf_t* rbuf, const char*, void* self) {
   static_cast<InputChannels*>(self)->simClock(rbuf->data, rbuf->data_size);
+}
+
+void InputChannels::onValveState(const lcm_recv_buf_t* rbuf, const char*, void* self) {
+  static_cast<InputChannels*>(self)->valveState(rbuf->data, rbuf->data_size);
 }
 
 void InputChannels::wireReject(InputChannel channel, WireError error) {
@@ -122,6 +128,18 @@ void InputChannels::task(const void* data, size_t size) {
   ++task_count_;
 }
 
+void InputChannels::valveState(const void* data, size_t size) {
+  const WireError e = checkValveState(data, size, &valve_incoming_);
+  if (e != WireError::kNone) return wireReject(InputChannel::kValves, e);
+  if (valves_count_ == kQueue) {  // the oldest goes, as for mocap
+    valves_head_ = (valves_head_ + 1) % kQueue;
+    --valves_count_;
+    counters_.add(DaemonCounter::kValvesSuperseded);
+  }
+  valves_[(valves_head_ + valves_count_) % kQueue] = valve_incoming_;
+  ++valves_count_;
+}
+
 void InputChannels::simClock(const void* data, size_t size) {
   if (size > kClockBytes) return wireReject(InputChannel::kSimClock, WireError::kTooMany);
   SimClockFields fields;
@@ -176,6 +194,14 @@ const ContactReading* InputChannels::takeContact() {
   reading_.force = {m.force[0], m.force[1]};
   reading_.in_contact = m.in_contact;
   return &reading_;
+}
+
+const ValveStateFields* InputChannels::takeValveState() {
+  if (valves_count_ == 0) return nullptr;
+  const ValveStateFields* state = &valves_[valves_head_];  // not refilled before the next take:
+  valves_head_ = (valves_head_ + 1) % kQueue;               // callbacks run only while draining
+  --valves_count_;
+  return state;
 }
 
 bool InputChannels::takeTask(softarm::task_command_t& out) {

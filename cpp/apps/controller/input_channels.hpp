@@ -11,6 +11,9 @@
 //   task            every message (a task is a command: RESET_FAULT then
 //                   CURVATURE in one period must both happen); a full queue
 //                   rejects the newcomer;
+//   valves          (controller.valves.monitor) up to kQueue valve states per
+//                   period, as the fields the Controller judges (setpoints,
+//                   actual, utime), like mocap;
 //   sim clock       the newest clock (the sim loop ticks on each before it
 //                   handles the next message), as raw bytes: the tasks it
 //                   carries are decoded when the loop takes it.
@@ -29,6 +32,7 @@
 #include <vector>
 
 #include "daemon_counters.hpp"
+#include "wire_format.hpp"
 #include "softarm/contact_sensor_t.hpp"
 #include "softarm/controller.hpp"
 #include "softarm/mocap_frame_t.hpp"
@@ -44,8 +48,9 @@ struct ChannelNames {
         task(prefix + "TASK"),
         sim_clock(prefix + "SIM_CLOCK"),
         valve_cmd(prefix + "VALVE_CMD"),
+        valve_state(prefix + "VALVE_STATE"),
         status(prefix + "STATUS") {}
-  std::string mocap, contact, task, sim_clock, valve_cmd, status;
+  std::string mocap, contact, task, sim_clock, valve_cmd, valve_state, status;
 };
 
 class InputChannels {
@@ -55,10 +60,11 @@ class InputChannels {
   static constexpr size_t kTaskBytes = 256 * 1024;
   static constexpr size_t kClockBytes = 256 * 1024;
 
-  // Subscribes on `lcm` (the sim clock only with sim_clock); counts into
-  // `counters` with the time *now_utime (the loop's last tick).
-  InputChannels(lcm_t* lcm, const ChannelNames& names, bool sim_clock, DaemonCounters& counters,
-                const int64_t* now_utime);
+  // Subscribes on `lcm` (the sim clock only with sim_clock, the valve states
+  // only with valves); counts into `counters` with the time *now_utime (the
+  // loop's last tick).
+  InputChannels(lcm_t* lcm, const ChannelNames& names, bool sim_clock, bool valves,
+                DaemonCounters& counters, const int64_t* now_utime);
   ~InputChannels();
   InputChannels(const InputChannels&) = delete;
   InputChannels& operator=(const InputChannels&) = delete;
@@ -67,6 +73,8 @@ class InputChannels {
   // left. The pointer is valid until the next call.
   const MocapFrame* takeMocap();
   const ContactReading* takeContact();
+  // The oldest queued valve state, or nullptr (valid until the next call).
+  const ValveStateFields* takeValveState();
 
   // The oldest queued task: true with `out` decoded; false when the queue is
   // empty. Tasks whose layout is bad are counted and skipped.
@@ -89,6 +97,8 @@ class InputChannels {
   static void onContact(const lcm_recv_buf_t* rbuf, const char* channel, void* self);
   static void onTask(const lcm_recv_buf_t* rbuf, const char* channel, void* self);
   static void onSimClock(const lcm_recv_buf_t* rbuf, const char* channel, void* self);
+  static void onValveState(const lcm_recv_buf_t* rbuf, const char* channel, void* self);
+  void valveState(const void* data, size_t size);
   void mocap(const void* data, size_t size);
   void contact(const void* data, size_t size);
   void task(const void* data, size_t size);
@@ -113,6 +123,10 @@ class InputChannels {
   std::array<softarm::contact_sensor_t, kQueue> contact_{};
   size_t contact_head_ = 0, contact_count_ = 0;
   ContactReading reading_;
+
+  std::array<ValveStateFields, kQueue> valves_{};
+  size_t valves_head_ = 0, valves_count_ = 0;
+  ValveStateFields valve_incoming_;
 
   std::array<RawMessage, kTaskQueue> tasks_;
   size_t task_head_ = 0, task_count_ = 0;

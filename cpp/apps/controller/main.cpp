@@ -56,6 +56,11 @@ int main(int argc, char** argv) {
   } catch (const softarm::ConfigError& e) {
     return fail(2, e.what());
   }
+  if (config.controller.valves.monitor && options->clock == ClockMode::kSim) {
+    // The valve bridge and its terminal run in real time; a lockstep has no bridge to watch.
+    return fail(2, options->config_path + std::string(": controller.valves.monitor: the valve bridge "
+                                                      "runs on the wall clock; not with --clock sim"));
+  }
   if (options->print_config) {
     std::fputs(effectiveConfigYaml(config).c_str(), stdout);
     return std::fflush(stdout) == 0 ? 0 : 1;

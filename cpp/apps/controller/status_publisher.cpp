@@ -11,6 +11,19 @@ static_assert(static_cast<int>(InputChannel::kMocap) == static_cast<int>(Input::
                   static_cast<int>(InputChannel::kTask) == static_cast<int>(Input::kTask),
               "the daemon's channels start with the Controller's inputs");
 
+// The Controller's report behind a daemon channel (the sim clock has none).
+const InputReport* controllerReport(const ControllerStatus& s, InputChannel channel) {
+  switch (channel) {
+    case InputChannel::kMocap: return &s.inputs[static_cast<size_t>(Input::kMocap)];
+    case InputChannel::kContact: return &s.inputs[static_cast<size_t>(Input::kContact)];
+    case InputChannel::kTask: return &s.inputs[static_cast<size_t>(Input::kTask)];
+    case InputChannel::kValves: return &s.inputs[static_cast<size_t>(Input::kValves)];
+    case InputChannel::kSimClock:
+    case InputChannel::kCount: break;
+  }
+  return nullptr;
+}
+
 void setText(std::string& s, const char* text) {
   s.assign(text, std::min(StatusPublisher::kMaxText, std::strlen(text)));
 }
@@ -135,7 +148,7 @@ bool StatusPublisher::publish(const Controller& controller, const LoopFigures& l
       out.accepted = static_cast<int64_t>(loop.sim_clock_accepted);  // it defines the time: offset 0
       continue;
     }
-    const InputReport& r = s.inputs[c];  // Input and InputChannel share the first three values
+    const InputReport& r = *controllerReport(s, channel);
     out.accepted = static_cast<int64_t>(r.accepted);
     out.rejected += static_cast<int64_t>(r.rejected);
     out.offset_last = r.offset_last;

@@ -6,6 +6,7 @@
 #include "softarm/mocap_frame_t.hpp"
 #include "softarm/sim_clock_t.hpp"
 #include "softarm/task_command_t.hpp"
+#include "softarm/valve_state_t.hpp"
 
 namespace softarm::daemon {
 namespace {
@@ -45,6 +46,12 @@ class Cursor {
     const uint32_t v = (uint32_t{p_[0]} << 24) | (uint32_t{p_[1]} << 16) | (uint32_t{p_[2]} << 8) | p_[3];
     std::memcpy(out, &v, sizeof v);
     advance(kInt32);
+    return true;
+  }
+  bool float64(double* out) {
+    int64_t bits = 0;
+    if (!int64(&bits)) return false;
+    std::memcpy(out, &bits, sizeof bits);
     return true;
   }
   const uint8_t* here() const { return p_; }
@@ -151,6 +158,58 @@ WireError checkSimClock(const void* data, size_t size, SimClockFields* fields) {
   }
   if (WireError e = done(c); e != WireError::kNone) return e;
   if (fields != nullptr) *fields = SimClockFields{utime, seq, tasks};
+  return WireError::kNone;
+}
+
+namespace {
+
+// string: int32 length including the terminating NUL, then the bytes.
+WireError checkString(Cursor& c) {
+  int32_t length = 0;
+  if (!c.int32(&length)) return WireError::kTruncated;
+  if (length < 1) return WireError::kBadCount;
+  if (static_cast<size_t>(length) > c.left()) return WireError::kTruncated;
+  if (c.here()[length - 1] != 0) return WireError::kBadCount;
+  c.skip(static_cast<uint64_t>(length));
+  return WireError::kNone;
+}
+
+}  // namespace
+
+WireError checkValveState(const void* data, size_t size, ValveStateFields* fields) {
+  Cursor c(data, size);
+  if (size < kFingerprint) return WireError::kTruncated;
+  if (!c.fingerprint(softarm::valve_state_t::getHash())) return WireError::kBadFingerprint;
+  int64_t utime = 0;
+  if (!c.int64(&utime)) return WireError::kTruncated;
+  // cycle, command_seq, command_utime, connection, source, estop_latched
+  if (!c.skip(3 * kInt64 + 2 * kInt8 + kBoolean)) return WireError::kTruncated;
+  int32_t chambers = 0;
+  if (!c.int32(&chambers)) return WireError::kTruncated;
+  if (chambers < 0) return WireError::kBadCount;
+  if (chambers > kMaxValveChambers) return WireError::kTooMany;
+  if (!c.skip(static_cast<uint64_t>(chambers) * kDouble)) return WireError::kTruncated;  // requested
+  ValveStateFields local;
+  ValveStateFields& f = fields != nullptr ? *fields : local;
+  for (int32_t j = 0; j < chambers; ++j) {
+    if (!c.float64(&f.setpoints[static_cast<size_t>(j)])) return WireError::kTruncated;
+  }
+  for (int32_t j = 0; j < chambers; ++j) {
+    if (!c.float64(&f.actual[static_cast<size_t>(j)])) return WireError::kTruncated;
+  }
+  if (!c.skip(static_cast<uint64_t>(chambers) * kBoolean + kInt32)) return WireError::kTruncated;  // limited, status_word
+  int32_t valves = 0, counters = 0;
+  if (WireError e = countedArray(c, &valves, kInt32); e != WireError::kNone) return e;  // diagnostics
+  if (WireError e = checkString(c); e != WireError::kNone) return e;                    // last_error
+  if (!c.int32(&counters)) return WireError::kTruncated;
+  if (counters < 0) return WireError::kBadCount;
+  for (int32_t k = 0; k < counters; ++k) {
+    if (WireError e = checkString(c); e != WireError::kNone) return e;  // counter_names
+  }
+  if (!c.skip(static_cast<uint64_t>(counters) * kInt64)) return WireError::kTruncated;  // counter_values
+  if (WireError e = done(c); e != WireError::kNone) return e;
+  f.utime = utime;
+  f.num_chambers = chambers;
   return WireError::kNone;
 }
 

@@ -7,6 +7,7 @@
 // bounded by the datagram, and names what is wrong with a bad message.
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 
@@ -38,5 +39,16 @@ struct SimClockFields {
 };
 WireError checkSimClock(const void* data, size_t size, SimClockFields* fields = nullptr);
 WireError checkTaskCommand(const void* data, size_t size);
+
+// What the daemon takes of a valve_state_t (SOFTARM_VALVE_STATE, the valve
+// bridge's; the rest — texts, counters — is walked over, never decoded, so
+// judging a state allocates nothing).
+inline constexpr int32_t kMaxValveChambers = 64;
+struct ValveStateFields {
+  int64_t utime = 0;
+  int32_t num_chambers = 0;
+  std::array<double, kMaxValveChambers> setpoints{}, actual{};
+};
+WireError checkValveState(const void* data, size_t size, ValveStateFields* fields = nullptr);
 
 }  // namespace softarm::daemon

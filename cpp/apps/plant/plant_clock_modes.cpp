@@ -7,11 +7,13 @@
 
 #include <cerrno>
 #include <cinttypes>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
 #include "plant_messages.hpp"
 #include "softarm/recorder_ack_t.hpp"
+#include "softarm/terminal_pressures_t.hpp"
 #include "softarm/plant/offline_run.hpp"
 
 namespace softarm::plant_app {
@@ -101,6 +103,50 @@ class ValveListener {
   int64_t expected_ = 0;
   int wrong_size_ = 0;
   long ignored_ = 0, non_finite_ = 0;
+};
+
+// Receives the valve terminal's outlet pressures (plant.valves.input:
+// terminal) and keeps the newest acceptable one; each malformed message
+// (a valve the tubing needs is missing, a non-finite pressure: the library's
+// TerminalCoupling judges) is counted on receipt and changes nothing.
+class TerminalListener {
+ public:
+  explicit TerminalListener(const plant::PlantConfig& config)
+      : coupling_(config.valves.tubing), chambers_(2 * config.n()) {}
+
+  void handle(const lcm::ReceiveBuffer*, const std::string&, const softarm::terminal_pressures_t* msg) {
+    ++received_;
+    const int valves = static_cast<int>(std::min<size_t>(msg->pressures.size(),
+                                                         static_cast<size_t>(std::max(msg->num_valves, 0))));
+    switch (coupling_.map(msg->pressures.data(), valves, chambers_)) {
+      case plant::TerminalRejection::kNone:
+        message_ = *msg;
+        fresh_ = true;
+        break;
+      case plant::TerminalRejection::kTooFewValves: ++too_few_valves_; break;
+      case plant::TerminalRejection::kNonFinite: ++non_finite_; break;
+    }
+  }
+  // Applies the newest acceptable message, if one came since the last call.
+  void apply(plant::Plant& plant) {
+    if (!fresh_) return;
+    fresh_ = false;
+    if (plant.setTerminalPressures(message_.pressures.data(), message_.num_valves) ==
+        plant::TerminalRejection::kNone) {
+      ++applied_;
+    }
+  }
+  long received() const { return received_; }
+  long applied() const { return applied_; }
+  long tooFewValves() const { return too_few_valves_; }
+  long nonFinite() const { return non_finite_; }
+
+ private:
+  plant::TerminalCoupling coupling_;
+  Eigen::VectorXd chambers_;
+  softarm::terminal_pressures_t message_{};
+  bool fresh_ = false;
+  long received_ = 0, applied_ = 0, too_few_valves_ = 0, non_finite_ = 0;
 };
 
 int wrongSizeError(const ValveListener& l, const MessageSink& out, int n) {
@@ -304,9 +350,16 @@ int runSimClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const Cloc
 
 int runWallClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const ClockOptions& options) {
   const int n = plant.n();
+  const plant::PlantConfig& config = plant.config();
+  // Coupled to a valve terminal, the plant takes the terminal's pressures and
+  // no valve command at all: the bridge turns the commands into them.
+  const bool terminal = config.valves.input == plant::ValveInput::kTerminal;
+  const std::string terminal_channel = config.lcm.channel_prefix + config.valves.terminal_channel;
   ValveListener listener(n);
+  TerminalListener terminal_listener(config);
   lcm::Subscription* sub =
-      lcm.subscribe(out.channel(Channel::kValveCmd), &ValveListener::handle, &listener);
+      terminal ? lcm.subscribe(terminal_channel, &TerminalListener::handle, &terminal_listener)
+               : lcm.subscribe(out.channel(Channel::kValveCmd), &ValveListener::handle, &listener);
   const int64_t start = monotonicNs();
   OutputPump pump(plant, out, realtimeUs());
   const int64_t period = plant.periodNs();
@@ -339,14 +392,24 @@ int runWallClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const Clo
       return 3;
     }
     if (listener.wrongSize() != 0) return wrongSizeError(listener, out, n);
+    terminal_listener.apply(plant);  // the newest terminal pressures hold from t_k+1
     if (listener.takeFresh()) {
       plant.setCommand(listener.pressures());
       out.send(Channel::kValveCmd, listener.message(), pump.utime(t_k + period), false);
     }
   }
-  std::fprintf(stderr, "softarm-plant: wall clock stopped at %.6f s (%ld late periods, %ld non-finite "
-                       "commands)\n",
-               static_cast<double>(plant.nowNs()) * 1e-9, late_periods, listener.nonFinite());
+  if (terminal) {
+    std::fprintf(stderr,
+                 "softarm-plant: wall clock stopped at %.6f s (%ld late periods; %s: %ld received, "
+                 "%ld applied, %ld rejected with too few valves, %ld non-finite)\n",
+                 static_cast<double>(plant.nowNs()) * 1e-9, late_periods, terminal_channel.c_str(),
+                 terminal_listener.received(), terminal_listener.applied(),
+                 terminal_listener.tooFewValves(), terminal_listener.nonFinite());
+  } else {
+    std::fprintf(stderr, "softarm-plant: wall clock stopped at %.6f s (%ld late periods, %ld non-finite "
+                         "commands)\n",
+                 static_cast<double>(plant.nowNs()) * 1e-9, late_periods, listener.nonFinite());
+  }
   lcm.unsubscribe(sub);
   return 0;
 }

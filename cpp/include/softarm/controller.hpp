@@ -21,6 +21,25 @@
 // age negative: stale mocap faults within mocap_timeout plus one period of the
 // receipt of the last accepted frame (no frame for mocap_timeout is stale). Each channel's report keeps its last
 // rejection and the stamp-to-receipt offsets of what it accepted.
+//
+// The valve bridge (controller.valves, monitor on; SPEC 11). Its states
+// (ingestValveState) are judged like mocap (future / too old for
+// valves.timeout / not after the last accepted stamp), a wrong chamber count
+// or a non-finite setpoint is rejected; an actual pressure of NaN (not read
+// back this cycle) is skipped — neither a deviation nor the end of one.
+//   - stale: no accepted state with at least one pressure read back for
+//     valves.timeout, measured from its receipt (a bridge that lost its
+//     terminal is as blind as a silent one);
+//   - deviation: a chamber whose |actual - setpoint| > valves.tolerance in
+//     every state read back (by the bridge's stamps) for longer than
+//     valves.tolerance_time.
+// Either is a FAULT while a CURVATURE, IMPEDANCE or PRESSURE task runs (the
+// arm is driven then; IDLE vents and HOLD holds whatever the valves do), with
+// the reason naming the chamber and values; the existing FAULT path freezes
+// the integrators and commands the safe action. Those tasks are refused while
+// the bridge is stale — also before its first state — or a chamber deviates,
+// and a fault does not clear (automatically or by RESET_FAULT) until neither
+// holds.
 #pragma once
 
 #include <Eigen/Core>
@@ -124,13 +143,21 @@ enum class Counter : int {
   kTaskTooOld,
   kTaskTimeBackwards,
   kFaults,
+  kValvesAccepted,
+  kValvesWrongSize,
+  kValvesNonFinite,
+  kValvesFuture,
+  kValvesTooOld,
+  kValvesTimeBackwards,
+  kValvesStaleFaults,      // FAULTs for a stale bridge
+  kValvesDeviationFaults,  // FAULTs for a chamber away from its setpoint
   kCount
 };
 const char* counterName(Counter c);
 
 // The controller's input channels, for their reports.
-enum class Input : int { kMocap, kContact, kTask, kCount };
-const char* toString(Input input);  // "mocap", "contact", "task"
+enum class Input : int { kMocap, kContact, kTask, kValves, kCount };
+const char* toString(Input input);  // "mocap", "contact", "task", "valves"
 
 // What one input channel has seen (SPEC 3 "Time").
 struct InputReport {
@@ -162,6 +189,11 @@ struct ControllerStatus {
   bool in_contact = false;
   Eigen::Vector2d contact_force = Eigen::Vector2d::Zero();
   double mocap_age = 0.0;  // since the receipt of the last accepted frame [s]; +inf before one
+  // Valve bridge (monitor on): since the receipt of the last state with a
+  // read-back [s] (+inf before one), and per chamber the time its actual has
+  // been beyond tolerance by the bridge's stamps [s] (0: within).
+  double valve_age = std::numeric_limits<double>::infinity();
+  Eigen::VectorXd valve_deviation_time;
   std::array<uint64_t, static_cast<size_t>(Counter::kCount)> counters{};
   std::array<InputReport, static_cast<size_t>(Input::kCount)> inputs{};
 };
@@ -181,6 +213,12 @@ class Controller {
   // the order received. True when accepted. Never allocate.
   bool ingestMocap(const MocapFrame& frame, int64_t now_utime);
   bool ingestContact(const ContactReading& reading, int64_t now_utime);
+  // A SOFTARM_VALVE_STATE (valve_state_t: its utime, the setpoints the bridge
+  // wrote and the actual pressures read back, 2n each, NaN actual: not read).
+  // Ignored (false, not counted) with controller.valves.monitor off.
+  bool ingestValveState(const Eigen::Ref<const Eigen::VectorXd>& setpoints,
+                        const Eigen::Ref<const Eigen::VectorXd>& actual, int64_t utime,
+                        int64_t now_utime);
 
   // Validates and, if valid, switches task; returns nullptr when accepted or
   // the reason of the rejection (static string). The mode does not change on
@@ -206,11 +244,19 @@ class Controller {
 
  private:
   void enter(int64_t now, ControllerState to, const char* reason);
-  void enterFault(int64_t now, const char* reason);
+  // reason: the status's fault reason; logged: the transition log's (static
+  // storage; reason by default).
+  void enterFault(int64_t now, const char* reason, const char* logged = nullptr);
   void stopTask(int64_t now, const char* reason);
-  bool faultCleared() const;
+  bool faultCleared(int64_t now) const;
   bool needsMocap() const;
   bool mocapStale() const;
+  bool valvesWatched() const;      // monitor on and a task that drives the valves
+  bool valvesStale(int64_t now) const;
+  int deviatingChamber() const;    // beyond tolerance for longer than tolerance_time, or -1
+  bool anyChamberDeviates() const; // beyond tolerance in its last read-back
+  const char* valveRefusal(int64_t now) const;  // why the bridge forbids driving tasks, or nullptr
+  void faultOnValves(int64_t now);
   // The stamp checks shared by every channel: nullptr, or the rejection
   // (counted and reported on `input`).
   const char* judgeStamp(Input input, int64_t stamp, int64_t now, double max_age, Counter future,
@@ -261,6 +307,18 @@ class Controller {
   TransitionLog<ControllerTransition> log_;
   int64_t mocap_timeout_us_;
   int64_t mocap_age_us_ = INT64_MAX;  // since the receipt of the last accepted frame
+
+  // The valve bridge (controller.valves).
+  int64_t valve_timeout_us_;
+  int64_t valve_tolerance_time_us_;
+  bool valve_read_seen_ = false;     // a state with a read-back was accepted
+  int64_t valve_read_receipt_ = 0;   // controller time it was accepted at [µs]
+  static constexpr int64_t kWithin = INT64_MIN;
+  std::vector<int64_t> deviating_since_;  // per chamber: stamp of the first deviating read, or kWithin
+  std::vector<int64_t> deviating_last_;   // stamp of the latest deviating read
+  Eigen::VectorXd deviating_actual_, deviating_setpoint_;  // of the latest deviating read
+  std::string valve_stale_text_;          // built once: names the timeout
+  std::array<char, 192> valve_fault_text_{};  // the deviation fault's reason (no allocation)
 };
 
 }  // namespace softarm

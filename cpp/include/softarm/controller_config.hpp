@@ -32,6 +32,19 @@ struct SafetyConfig {
   FaultRecovery recovery = FaultRecovery::kAutomatic;
 };
 
+// controller.valves (optional): watching the valve bridge (softarm-valves,
+// SPEC 11) through its <prefix>VALVE_STATE. With monitor on, a bridge silent
+// (or reading no pressure back) for `timeout`, or a chamber whose actual
+// pressure is more than `tolerance` from the setpoint the bridge wrote for
+// longer than `tolerance_time`, is a FAULT while a closed-loop or pressure
+// task runs; those tasks are refused while the bridge is not fresh.
+struct ValveMonitorConfig {
+  bool monitor = false;
+  double timeout = 0.1;          // [s] from the receipt of the last state with a read-back
+  double tolerance = 20.0;       // [kPa] |actual - setpoint|
+  double tolerance_time = 0.3;   // [s] continuously beyond tolerance -> FAULT
+};
+
 struct NamedSurface {
   std::string name;
   Surface surface;
@@ -51,6 +64,7 @@ struct ControllerConfig {
   TorqueFilterConfig filter;
   PressureLimits actuation;
   SafetyConfig safety;
+  ValveMonitorConfig valves;
 };
 
 ControllerConfig loadControllerConfig(const std::string& path);

@@ -53,7 +53,9 @@ struct Plant::Impl {
         contact_sensor(c.contact_sensor, seed),
         mocap_queue(queueCapacity(mocap.latencyNs(), mocap.periodNs(), period_ns),
                     preparedSample(mocap)),
-        contact_queue(queueCapacity(contact_sensor.latencyNs(), contact_sensor.periodNs(), period_ns)) {
+        contact_queue(queueCapacity(contact_sensor.latencyNs(), contact_sensor.periodNs(), period_ns)),
+        terminal(c.valves.tubing),
+        terminal_pressures(c.initial_pressures) {
     const Eigen::VectorXd y0 = initialState(c);
     dynamics.initializeModes(y0.data());
     integrator = std::make_unique<CvodeIntegrator>(dynamics, c.integrator, 0.0, y0);
@@ -162,6 +164,8 @@ struct Plant::Impl {
   int64_t outputs_ns = -1;
   PlantTruth truth;
   int64_t truth_ns = -1;  // time of the cached truth
+  TerminalCoupling terminal;
+  Eigen::VectorXd terminal_pressures;  // (2n) scratch of the mapped chamber pressures
 };
 
 Plant::Plant(const PlantConfig& config) : Plant(config, config.seed) {}
@@ -181,6 +185,16 @@ void Plant::setCommand(const Eigen::Ref<const Eigen::VectorXd>& pressures) {
   Impl& s = *impl_;
   if (s.dynamics.setCommand(seconds(s.now_ns), pressures)) s.input_changed = true;
   s.truth_ns = -1;
+}
+
+TerminalRejection Plant::setTerminalPressures(const double* valve_pressures, int num_valves) {
+  Impl& s = *impl_;
+  if (s.config.valves.input != ValveInput::kTerminal) {
+    throw std::logic_error("plant: setTerminalPressures needs plant.valves.input: terminal");
+  }
+  const TerminalRejection r = s.terminal.map(valve_pressures, num_valves, s.terminal_pressures);
+  if (r == TerminalRejection::kNone) setCommand(s.terminal_pressures);
+  return r;
 }
 
 void Plant::advanceTo(int64_t t_ns) {

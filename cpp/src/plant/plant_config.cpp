@@ -62,6 +62,41 @@ std::vector<int32_t> parseBodyIds(const detail::YamlSection& s, const char* name
   return ids;
 }
 
+// plant.valves.tubing: 2n distinct valve indices (a permutation or a subset
+// of the terminal's valves); default identity.
+std::vector<int> parseTubing(const detail::YamlSection& s, const char* name, int chambers) {
+  std::vector<int> tubing;
+  if (!s.has(name)) {
+    for (int j = 0; j < chambers; ++j) tubing.push_back(j);
+    return tubing;
+  }
+  const YAML::Node list = s.raw(name);
+  if (!list.IsSequence()) s.fail(name, "must be a list of " + std::to_string(chambers) + " valve indices");
+  if (static_cast<int>(list.size()) != chambers) {
+    s.fail(name, "has " + std::to_string(list.size()) + " entries, expected " +
+                     std::to_string(chambers) + " (one valve per chamber, 2 per segment)");
+  }
+  constexpr int kMaxValve = 1023;
+  for (int j = 0; j < chambers; ++j) {
+    const std::string item = std::string(name) + "[" + std::to_string(j) + "]";
+    int valve = -1;
+    try {
+      valve = list[j].as<int>();
+    } catch (const YAML::Exception&) {
+      s.fail(item, "must be an integer valve index");
+    }
+    if (valve < 0 || valve > kMaxValve) s.fail(item, "must be in [0, " + std::to_string(kMaxValve) + "]");
+    for (int i = 0; i < j; ++i) {
+      if (tubing[static_cast<size_t>(i)] == valve) {
+        s.fail(item, "repeats valve " + std::to_string(valve) + " of chamber " + std::to_string(i) +
+                         " (one valve feeds one chamber)");
+      }
+    }
+    tubing.push_back(valve);
+  }
+  return tubing;
+}
+
 RobotPlane parsePlane(const detail::YamlSection& s, const char* name) {
   if (!s.has(name)) return RobotPlane::kXY;
   const std::string v = s.choice(name, {"xy", "yz", "zx"});
@@ -78,11 +113,19 @@ void parsePlantSection(const detail::YamlSection& p, PlantConfig& c) {
   c.seed = p.has("seed") ? parseSeed(p, "seed") : 1;
 
   const detail::YamlSection valves = optionalSection(p, "valves");
-  valves.rejectUnknownKeys({"time_constant", "p_min", "p_max"});
+  valves.rejectUnknownKeys({"time_constant", "p_min", "p_max", "input", "terminal_channel", "tubing"});
   c.valves.time_constant = vectorOr(valves, "time_constant", 2 * n, 0.02, 1e-6, kInf);
   c.valves.p_min = valves.numberOr("p_min", 0.0, -kInf, kInf);
   c.valves.p_max = valves.numberOr("p_max", 150.0, -kInf, kInf);
   if (!(c.valves.p_max > c.valves.p_min)) valves.fail("p_max", "must be > p_min");
+  if (valves.has("input")) {
+    c.valves.input = valves.choice("input", {"command", "terminal"}) == "terminal"
+                         ? ValveInput::kTerminal
+                         : ValveInput::kCommand;
+  }
+  c.valves.terminal_channel = valves.stringOr("terminal_channel", c.valves.terminal_channel);
+  if (c.valves.terminal_channel.empty()) valves.fail("terminal_channel", "is empty");
+  c.valves.tubing = parseTubing(valves, "tubing", 2 * n);
 
   const detail::YamlSection initial = optionalSection(p, "initial");
   initial.rejectUnknownKeys({"q", "dq", "pressures"});

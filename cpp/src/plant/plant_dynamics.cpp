@@ -23,6 +23,13 @@ PressureLimits limitsOf(const PlantConfig& c) {
   return l;
 }
 
+// The chambers' pressure model: the lag toward the command, or (coupled to a
+// valve terminal) the terminal's pressures as given.
+ValveLag valvesOf(const PlantConfig& c) {
+  if (c.valves.input == ValveInput::kTerminal) return ValveLag::direct(limitsOf(c), c.initial_pressures);
+  return ValveLag(limitsOf(c), c.valves.time_constant, c.initial_pressures);
+}
+
 }  // namespace
 
 const char* toString(ContactEvent::Kind kind) {
@@ -40,7 +47,7 @@ PlantDynamics::PlantDynamics(const PlantConfig& config)
       model_(config.robot.model),
       data_(model_),
       mapping_(limitsOf(config), config.period),
-      valves_(limitsOf(config), config.valves.time_constant, config.initial_pressures),
+      valves_(valvesOf(config)),
       friction_(config.friction),
       contact_(config.contact),
       pressures_(Eigen::VectorXd::Zero(2 * config.n())),

@@ -17,7 +17,20 @@ ValveLag::ValveLag(const PressureLimits& limits, const Eigen::VectorXd& time_con
   p_start_ = u_;
 }
 
+ValveLag ValveLag::direct(const PressureLimits& limits, const Eigen::VectorXd& initial) {
+  ValveLag lag(limits, Eigen::VectorXd::Ones(initial.size()), initial);
+  lag.direct_ = true;
+  return lag;
+}
+
 bool ValveLag::command(double t, const Eigen::Ref<const Eigen::VectorXd>& u) {
+  if (direct_) {
+    t_start_ = t;
+    const bool changed = u != u_;
+    u_ = u;  // same size: no allocation
+    p_start_ = u_;
+    return changed;
+  }
   pressuresAt(t, scratch_);
   p_start_ = scratch_;
   t_start_ = t;
@@ -29,6 +42,10 @@ bool ValveLag::command(double t, const Eigen::Ref<const Eigen::VectorXd>& u) {
 }
 
 void ValveLag::pressuresAt(double t, Eigen::Ref<Eigen::VectorXd> out) const {
+  if (direct_) {
+    out = u_;
+    return;
+  }
   const double dt = t - t_start_;
   if (uniform_) {  // one exponential for all chambers (every right-hand side pays it)
     const double decay = std::exp(-dt * inverse_time_constant_[0]);

@@ -99,6 +99,8 @@ py::dict statusDict(const Controller& c) {
   d["in_contact"] = s.in_contact;
   d["contact_force"] = s.contact_force;
   d["mocap_age"] = s.mocap_age;
+  d["valve_age"] = s.valve_age;
+  d["valve_deviation_time"] = s.valve_deviation_time;
   py::dict inputs;
   for (int k = 0; k < static_cast<int>(Input::kCount); ++k) {
     const InputReport& r = s.inputs[static_cast<size_t>(k)];
@@ -134,7 +136,10 @@ tick(now, mocap=None, contact=None) -> chamber pressures (2n,)
   mocap:   (utime, ids, positions (k,3), orientations (k,4) w,x,y,z[, tracked])
   contact: (utime, force (2,), in_contact)
 submit_*(now, ...) -> None when accepted, else the reason (str); the mode does
-not change on rejection.)doc")
+not change on rejection.
+ingest_valve_state(now, utime, setpoints (2n,), actual (2n,)) -> accepted
+  a SOFTARM_VALVE_STATE of the valve bridge (controller.valves.monitor; NaN
+  actual: not read back), judged at now, used by the next tick.)doc")
       .def(py::init([](const std::string& path) {
              return new PyController(loadControllerConfig(path));
            }),
@@ -155,6 +160,28 @@ not change on rejection.)doc")
       .def_property_readonly("actuator_gain", [](const PyController& c) {
         return c.controller.config().robot.actuator_gain;
       })
+      .def_property_readonly("valves",
+                             [](const PyController& c) {
+                               const ValveMonitorConfig& v = c.controller.config().valves;
+                               py::dict d;
+                               d["monitor"] = v.monitor;
+                               d["timeout"] = v.timeout;
+                               d["tolerance"] = v.tolerance;
+                               d["tolerance_time"] = v.tolerance_time;
+                               return d;
+                             },
+                             "controller.valves of the config")
+      .def("ingest_valve_state",
+           [](PyController& c, int64_t now, int64_t utime, const py::object& setpoints,
+              const py::object& actual) {
+             // Sizes and values are the Controller's to judge (wrong size, non-finite: counted).
+             const auto sp = py_args::rowsOf(setpoints, -1, -1, "setpoints");
+             const auto ac = py_args::rowsOf(actual, -1, -1, "actual");
+             return c.controller.ingestValveState(
+                 Eigen::Map<const Eigen::VectorXd>(sp.data(), sp.shape(0)),
+                 Eigen::Map<const Eigen::VectorXd>(ac.data(), ac.shape(0)), utime, now);
+           },
+           py::arg("now"), py::arg("utime"), py::arg("setpoints"), py::arg("actual"))
       .def("tick", &PyController::tick, py::arg("now"), py::arg("mocap") = py::none(),
            py::arg("contact") = py::none())
       .def("status", [](const PyController& c) { return statusDict(c.controller); })

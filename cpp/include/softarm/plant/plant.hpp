@@ -23,6 +23,7 @@
 #include "softarm/plant/mocap_emulator.hpp"
 #include "softarm/plant/plant_config.hpp"
 #include "softarm/plant/plant_dynamics.hpp"
+#include "softarm/plant/terminal_coupling.hpp"
 
 namespace softarm::plant {
 
@@ -71,6 +72,13 @@ class Plant {
   // advance after it fails CVODE's error test repeatedly (tight tolerances),
   // the method is restarted there and the advance retried (plant.cpp).
   void setCommand(const Eigen::Ref<const Eigen::VectorXd>& pressures);
+
+  // plant.valves.input: terminal: the terminal's outlet pressures (valve k at
+  // valve_pressures[k]) become the chamber pressures from now on, through
+  // plant.valves.tubing, as given (no lag, no clamp). A message that lacks a
+  // valve the tubing needs or is not finite is not applied (the returned
+  // reason; the pressures stay). std::logic_error with input: command.
+  TerminalRejection setTerminalPressures(const double* valve_pressures, int num_valves);
 
   // Integrates to t_ns (>= nowNs(); std::invalid_argument otherwise), taking
   // the sensor samples due on the way. std::runtime_error if CVODE fails.

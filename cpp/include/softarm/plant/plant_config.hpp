@@ -24,6 +24,13 @@
 //       time_constant: 0.02       # first-order lag [s], one number or 2n
 //       p_min: 0.0                # commands are clamped into [p_min, p_max] [kPa]
 //       p_max: 150.0
+//       input: command            # command: <prefix>VALVE_CMD through the lag above |
+//                                 # terminal: <prefix><terminal_channel> (terminal_pressures_t,
+//                                 # the valve-terminal emulator's outlet pressures) as the
+//                                 # chamber pressures, no lag, no clamp; wall clock only
+//       terminal_channel: TERMINAL_PRESSURES   # channel suffix (input: terminal)
+//       tubing: [0, 1, 2, ...]    # chamber j is fed by valve tubing[j]: 2n distinct
+//                                 # valve indices >= 0 (default identity)
 //     friction:                   # of the mass points on the plane
 //       viscous: 0.0              # [N s/m], one number or n
 //       coulomb: 0.0              # Coulomb coefficient (x mass x normal_acceleration)
@@ -92,10 +99,19 @@ struct IntegratorSettings {
   LinearSolverKind linear_solver = LinearSolverKind::kSchur;
 };
 
+// Where the chamber pressures come from (plant.valves.input).
+enum class ValveInput {
+  kCommand,   // the valve command, through the first-order lag (valve_lag.hpp)
+  kTerminal,  // the valve terminal's outlet pressures as given (terminal_coupling.hpp)
+};
+
 struct ValveSettings {
   Eigen::VectorXd time_constant;  // (2n) [s]
   double p_min = 0.0;             // [kPa]
   double p_max = 150.0;           // [kPa]
+  ValveInput input = ValveInput::kCommand;
+  std::string terminal_channel = "TERMINAL_PRESSURES";  // suffix after lcm.channel_prefix
+  std::vector<int> tubing;        // (2n) chamber j <- valve tubing[j]
 };
 
 struct FrictionSettings {

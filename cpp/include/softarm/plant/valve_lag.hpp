@@ -10,6 +10,11 @@
 // in p at all), and CVODE's system is [q, dq] (2n) instead of 4n, so its
 // dense Jacobian costs 2n instead of 4n right-hand sides and its LU an eighth
 // (measured 1.5x faster at 1 kHz command updates than p integrated by CVODE).
+//
+// Without a lag (ValveLag::direct, plant.valves.input: terminal): the held
+// input *is* the chamber pressure, p(t) = u, a zero-order hold between updates
+// and no clamp (the valve terminal's emulator already regulated and clamped
+// it: one valve model in the chain, not two).
 #pragma once
 
 #include <Eigen/Core>
@@ -23,9 +28,11 @@ class ValveLag {
   // time_constant (2n) > 0; initial (2n) inside the limits: held from t = 0.
   ValveLag(const PressureLimits& limits, const Eigen::VectorXd& time_constant,
            const Eigen::VectorXd& initial);
+  // No lag: p(t) = the last input, as given (initial: inside the limits).
+  static ValveLag direct(const PressureLimits& limits, const Eigen::VectorXd& initial);
 
   // A new command from time t on (clamped into the limits; the pressures stay
-  // continuous). The caller checks size and finiteness. Never allocates.
+  // continuous; direct: taken as given, p jumps to it). The caller checks size and finiteness. Never allocates.
   // Returns whether the held (clamped) command changed: if it did, dp/dt jumps
   // at t (p itself stays continuous).
   bool command(double t, const Eigen::Ref<const Eigen::VectorXd>& u);
@@ -43,6 +50,7 @@ class ValveLag {
   Eigen::VectorXd p_start_; // pressures at the last update
   Eigen::VectorXd scratch_;
   bool uniform_;            // every chamber has the same time constant
+  bool direct_ = false;     // no lag, no clamp: p(t) = u
   double t_start_ = 0.0;
 };
 
