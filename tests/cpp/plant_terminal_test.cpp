@@ -124,3 +124,32 @@ TEST(PlantTerminal, CommandInputRefusesTerminalPressures) {
 }
 
 }  // namespace
+
+namespace {
+
+// plant.valves.tubing with input: command — the tubes between the valves the
+// command drives and the chambers (a swapped pair, for commissioning tests):
+// the plant behaves exactly as an identity-tubed plant given the command
+// permuted by hand.
+TEST(PlantCommandTubing, ChamberJTakesTheCommandsPressureTubingJ) {
+  Plant tubed(parse(config("{tubing: [1, 0, 2, 3]}")));
+  Plant reference(parse(config("{}")));
+  const Eigen::VectorXd command = (Eigen::VectorXd(4) << 70.0, 30.0, 55.0, 45.0).finished();
+  const Eigen::VectorXd swapped = (Eigen::VectorXd(4) << 30.0, 70.0, 55.0, 45.0).finished();
+  tubed.setCommand(command);
+  reference.setCommand(swapped);
+  for (int64_t t = 1; t <= 200; ++t) {
+    tubed.advanceTo(t * 1000000);
+    reference.advanceTo(t * 1000000);
+  }
+  EXPECT_EQ(tubed.truth().q, reference.truth().q);
+  EXPECT_EQ(tubed.truth().pressures, reference.truth().pressures);
+  EXPECT_LT(tubed.truth().q[0], -0.01);  // segment 1 bends the opposite way of its command
+}
+
+TEST(PlantCommandTubing, ValvesBeyondTheCommandAreAConfigError) {
+  EXPECT_EQ(errorOf("{tubing: [0, 1, 2, 4]}"), "plant.valves.tubing[3]");
+  EXPECT_EQ(errorOf("{input: terminal, tubing: [0, 1, 2, 4]}"), "(no error)");  // a larger terminal
+}
+
+}  // namespace

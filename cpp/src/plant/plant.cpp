@@ -42,6 +42,13 @@ MocapSample preparedSample(const MocapEmulator& mocap) {
   return sample;
 }
 
+bool isIdentity(const std::vector<int>& tubing) {
+  for (size_t j = 0; j < tubing.size(); ++j) {
+    if (tubing[j] != static_cast<int>(j)) return false;
+  }
+  return true;
+}
+
 }  // namespace
 
 struct Plant::Impl {
@@ -55,7 +62,9 @@ struct Plant::Impl {
                     preparedSample(mocap)),
         contact_queue(queueCapacity(contact_sensor.latencyNs(), contact_sensor.periodNs(), period_ns)),
         terminal(c.valves.tubing),
-        terminal_pressures(c.initial_pressures) {
+        terminal_pressures(c.initial_pressures),
+        tubed_command(c.initial_pressures),
+        identity_tubing(isIdentity(c.valves.tubing)) {
     const Eigen::VectorXd y0 = initialState(c);
     dynamics.initializeModes(y0.data());
     integrator = std::make_unique<CvodeIntegrator>(dynamics, c.integrator, 0.0, y0);
@@ -166,6 +175,8 @@ struct Plant::Impl {
   int64_t truth_ns = -1;  // time of the cached truth
   TerminalCoupling terminal;
   Eigen::VectorXd terminal_pressures;  // (2n) scratch of the mapped chamber pressures
+  Eigen::VectorXd tubed_command;  // command mode with a tubing map: the command through the tubes
+  bool identity_tubing = true;
 };
 
 Plant::Plant(const PlantConfig& config) : Plant(config, config.seed) {}
@@ -183,6 +194,24 @@ const PlantDynamics& Plant::dynamics() const { return impl_->dynamics; }
 
 void Plant::setCommand(const Eigen::Ref<const Eigen::VectorXd>& pressures) {
   Impl& s = *impl_;
+  if (s.config.valves.input == ValveInput::kCommand && !s.identity_tubing) {
+    // The tubes, not the valves: chamber j is fed by the command's chamber
+    // tubing[j] (a swapped pair of tubes, for commissioning tests).
+    if (pressures.size() != s.tubed_command.size()) {
+      throw std::invalid_argument("plant: valve command of " + std::to_string(pressures.size()) +
+                                  " pressures, expected " + std::to_string(s.tubed_command.size()));
+    }
+    for (int j = 0; j < s.tubed_command.size(); ++j) {
+      s.tubed_command[j] = pressures[s.config.valves.tubing[static_cast<size_t>(j)]];
+    }
+    applyChamberPressures(s.tubed_command);
+    return;
+  }
+  applyChamberPressures(pressures);
+}
+
+void Plant::applyChamberPressures(const Eigen::Ref<const Eigen::VectorXd>& pressures) {
+  Impl& s = *impl_;
   if (s.dynamics.setCommand(seconds(s.now_ns), pressures)) s.input_changed = true;
   s.truth_ns = -1;
 }
@@ -193,7 +222,7 @@ TerminalRejection Plant::setTerminalPressures(const double* valve_pressures, int
     throw std::logic_error("plant: setTerminalPressures needs plant.valves.input: terminal");
   }
   const TerminalRejection r = s.terminal.map(valve_pressures, num_valves, s.terminal_pressures);
-  if (r == TerminalRejection::kNone) setCommand(s.terminal_pressures);
+  if (r == TerminalRejection::kNone) applyChamberPressures(s.terminal_pressures);  // tubing applied
   return r;
 }
 

@@ -126,6 +126,16 @@ void parsePlantSection(const detail::YamlSection& p, PlantConfig& c) {
   c.valves.terminal_channel = valves.stringOr("terminal_channel", c.valves.terminal_channel);
   if (c.valves.terminal_channel.empty()) valves.fail("terminal_channel", "is empty");
   c.valves.tubing = parseTubing(valves, "tubing", 2 * n);
+  if (c.valves.input == ValveInput::kCommand) {
+    for (int j = 0; j < 2 * n; ++j) {
+      if (c.valves.tubing[static_cast<size_t>(j)] >= 2 * n) {
+        valves.fail("tubing[" + std::to_string(j) + "]",
+                    "is valve " + std::to_string(c.valves.tubing[static_cast<size_t>(j)]) +
+                        "; with input: command the valves are the command's " + std::to_string(2 * n) +
+                        " chambers (a permutation of 0.." + std::to_string(2 * n - 1) + ")");
+      }
+    }
+  }
 
   const detail::YamlSection initial = optionalSection(p, "initial");
   initial.rejectUnknownKeys({"q", "dq", "pressures"});

@@ -124,7 +124,10 @@ def prepare_run(scenario: Scenario, run: Run, directory: Path) -> PreparedRun:
         _dump(controller_path, controller_doc, origin.format(scenario.controller)
               + "\ncontroller.valves.monitor: on (the run drives the valves through softarm-valves)")
         try:
-            check = softarm.Controller(str(controller_path))
+            # Loaded to check it; the tasks are checked against the config before
+            # the edit (`check`): a watching Controller refuses driving tasks until
+            # the bridge reports, a state of the run, not a property of the task.
+            softarm.Controller(str(controller_path))
         except ValueError as e:
             raise ScenarioError(f"{source}: {run.key}.valves: the controller config watching the valve "
                                 f"bridge is invalid: {e}") from None

@@ -71,6 +71,8 @@ class Plant {
   // A command that changes the held one puts a kink in p(t); when the first
   // advance after it fails CVODE's error test repeatedly (tight tolerances),
   // the method is restarted there and the advance retried (plant.cpp).
+  // With plant.valves.input: command and a tubing map, chamber j takes the
+  // command's pressure tubing[j] (the tubes between valves and chambers).
   void setCommand(const Eigen::Ref<const Eigen::VectorXd>& pressures);
 
   // plant.valves.input: terminal: the terminal's outlet pressures (valve k at
@@ -100,6 +102,7 @@ class Plant {
   const PlantDynamics& dynamics() const;
 
  private:
+  void applyChamberPressures(const Eigen::Ref<const Eigen::VectorXd>& pressures);  // after any tubing
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
