@@ -7,7 +7,9 @@ import sys
 
 from softarm import harness_cli
 from softarm.bench import report as bench_report
+from softarm.emulators import command as emulate_command
 from softarm.identify import command as identify_command
+from softarm.operator import estop as estop_command
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -24,11 +26,20 @@ def main(argv: list[str] | None = None) -> int:
     identify = sub.add_parser("identify", help="identify k, d, alpha per segment from a pulse-train "
                                                "log and write a robot config (or --excite: write one)")
     identify_command.add_arguments(identify)
+    emulate = sub.add_parser("emulate-valves", help="a Modbus TCP valve-terminal emulator on 127.0.0.1 "
+                                                    "(docs/VALVES.md) until SIGINT/SIGTERM")
+    emulate_command.add_arguments(emulate)
+    estop = sub.add_parser("estop", help="latched emergency stop for softarm-valves (--reset releases it)")
+    estop_command.add_arguments(estop)
     args = parser.parse_args(argv)
     if args.command in harness_cli.COMMANDS:
         return harness_cli.run(args)
     if args.command == "identify":
         return identify_command.run_from_args(args)
+    if args.command == "emulate-valves":
+        return emulate_command.run_from_args(args)
+    if args.command == "estop":
+        return estop_command.run_from_args(args)
     if args.command == "bench":
         if args.daemon:
             from softarm.bench import daemon as bench_daemon
