@@ -184,6 +184,15 @@ def test_raw_fc16_frame_and_fc4_reply():
             assert (tid, pid, length, unit, fc, count) == (0x0102, 0, 3 + 12, 1, 4, 12)
             words = struct.unpack(">6H", _recv_exactly(s, 12))
             assert (words[1], words[4]) == (1234, 4321)
+            # two requests in one segment: two answers, each with its own transaction id
+            one = struct.pack(">HHHBBHH", 7, 0, 6, 1, 4, 45396, 1)   # valve 0's setpoint word
+            two = struct.pack(">HHHBBHH", 8, 0, 6, 1, 4, 45399, 1)   # valve 1's
+            s.sendall(one + two)
+            replies = {}
+            for _ in range(2):
+                tid, _pid, _len, _unit, fc, count, word = struct.unpack(">HHHBBBH", _recv_exactly(s, 11))
+                replies[tid] = (fc, count, word)
+            assert replies == {7: (4, 2, 1234), 8: (4, 2, 4321)}
 
 
 # ---- first-order response -----------------------------------------------------------

@@ -3,11 +3,11 @@
 pymodbus 3.16 (its datastore became SimDevice/SimCore in 3.10) decodes the
 frames and builds the responses; this module replaces two of its pieces:
 
-- the request handler (`ServerRequestHandler.handle_request`), so each request
-  passes the fault switchboard first (silence: no answer; exception: an
-  exception response; slow: the answer after a delay) and carries its own
-  transaction id even when answered late (pymodbus's reads the connection's
-  newest request after an await);
+- the request handler (`ServerRequestHandler`), so each request passes the
+  fault switchboard first (silence: no answer; exception: an exception
+  response; slow: the answer after a delay) and is answered with its own
+  transaction id even when late (pymodbus's handler reads the connection's
+  newest request when its task runs);
 - the datastore: the PDUs' `datastore_update(context, device_id)` is handed a
   small context over the Terminal (FC3/FC4/FC6/FC16 at the profile's
   addresses), with the unit id checked. pymodbus's server still wants a
@@ -64,10 +64,25 @@ class _Handler(ServerRequestHandler):
             owner.counters["refused_connections"] += 1
             self.close()
 
-    async def handle_request(self) -> None:
-        pdu, addr = self.last_pdu, self.last_addr
-        if not pdu:
-            return
+    # pymodbus decodes one frame per received chunk (a second one in the same
+    # segment waits for more data) and its handle_request() reads the connection's
+    # newest frame when it runs. Here every complete frame is decoded at once and
+    # answered by its own task.
+    def callback_data(self, data: bytes, addr: tuple | None = None) -> int:
+        used = 0
+        while used < len(data):
+            n = super().callback_data(data[used:], addr)
+            if self.last_pdu:
+                self.loop.create_task(self._answer(self.last_pdu, self.last_addr))
+            if n <= 0:
+                break       # an incomplete frame: the rest comes with the next chunk
+            used += n
+        return used
+
+    def handle_later(self) -> None:
+        """Replaced by callback_data's own task."""
+
+    async def _answer(self, pdu, addr) -> None:
         owner: TerminalServer = self.server
         response = await owner.respond(pdu)
         if response is None or not self.transport:

@@ -178,10 +178,14 @@ class ValveTerminalEmulator:
     def schedule(self, fault: Fault) -> None:
         """Starts `fault` at fault.at seconds after start (the CLI's --fault)."""
         delay = max(0.0, fault.at - self.elapsed())
+        if self._loop is None or not self._loop.is_running():
+            raise RuntimeError("the emulator is not running (start() it first)")
         self._loop.call_soon_threadsafe(lambda: self._loop.call_later(delay, self._begin, fault))
 
     def _call(self, function, argument) -> None:
         """Runs function(argument) on the server's loop and waits for it."""
+        if self._loop is None or not self._loop.is_running():
+            raise RuntimeError("the emulator is not running (start() it first)")
         done = threading.Event()
 
         def run() -> None:
