@@ -21,7 +21,9 @@ Every fault is logged with its time since start (stderr) and counted.
 from __future__ import annotations
 
 import asyncio
+import logging
 import math
+import socket
 import sys
 import threading
 import time
@@ -36,6 +38,19 @@ from softarm.netns import DEFAULT_LCM_URL
 __all__ = ["ValveTerminalEmulator"]
 
 HOST = "127.0.0.1"   # a test or a lab bench machine: never another address
+
+# pymodbus logs a failed bind as a warning of its own; start() reports it once, in its error.
+logging.getLogger("pymodbus.logging").setLevel(logging.ERROR)
+
+
+def _bind_error(port: int) -> str:
+    """Why binding HOST:port fails (pymodbus only says that it did), or ''."""
+    with socket.socket() as s:
+        try:
+            s.bind((HOST, port))
+        except OSError as e:
+            return e.strerror or str(e)
+    return ""
 
 
 def _stderr(line: str) -> None:
@@ -112,7 +127,7 @@ class ValveTerminalEmulator:
         self._threads.append(thread)
         ready.wait()
         if failure:
-            raise RuntimeError(f"cannot listen on {HOST}:{self.requested_port}: {failure[0]}")
+            raise RuntimeError(f"cannot listen on {HOST}:{self.requested_port}: {_bind_error(self.requested_port) or failure[0]}")
         self._t0 = time.monotonic()
         if self.lcm_url is not None:
             import lcm  # the PyPI runtime
