@@ -120,6 +120,10 @@ class ValveTerminalEmulator:
             ready.set()
             loop.run_forever()
             loop.run_until_complete(self._server.shutdown())
+            pending = asyncio.all_tasks(loop)    # answers still waiting (slow fault)
+            for task in pending:
+                task.cancel()
+            loop.run_until_complete(asyncio.gather(*pending, return_exceptions=True))
             loop.close()
 
         thread = threading.Thread(target=serve, name="valve-terminal-modbus", daemon=True)
