@@ -533,3 +533,60 @@ def test_estop_is_received_on_the_bus(netns, reset):
     assert "@" in got[0].source and got[0].source.startswith(user)
     assert ("RESET" if reset else "STOP") in done.stdout
     bus.close()
+
+
+# ---- libmodbus, the bridge's client library ----------------------------------------
+def _libmodbus():
+    import ctypes
+    import ctypes.util
+
+    name = ctypes.util.find_library("modbus")
+    if name is None:
+        pytest.skip("libmodbus is not installed (scripts/setup.sh installs libmodbus-dev)")
+    lib = ctypes.CDLL(name, use_errno=True)
+    lib.modbus_new_tcp.restype = ctypes.c_void_p
+    lib.modbus_new_tcp.argtypes = [ctypes.c_char_p, ctypes.c_int]
+    for f in ("modbus_connect", "modbus_close", "modbus_free"):
+        getattr(lib, f).argtypes = [ctypes.c_void_p]
+    lib.modbus_set_slave.argtypes = [ctypes.c_void_p, ctypes.c_int]
+    lib.modbus_set_response_timeout.argtypes = [ctypes.c_void_p, ctypes.c_uint32, ctypes.c_uint32]
+    lib.modbus_write_registers.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_int,
+                                           ctypes.POINTER(ctypes.c_uint16)]
+    lib.modbus_write_register.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_uint16]
+    for f in ("modbus_read_registers", "modbus_read_input_registers"):
+        getattr(lib, f).argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_int,
+                                    ctypes.POINTER(ctypes.c_uint16)]
+    return lib, ctypes
+
+
+@pytest.mark.parametrize("profile", ["festo_cpx", "festo_vtem"])
+def test_libmodbus_client_cycles(profile):
+    """The bridge's cycle (one FC16 write + one FC4 read) from libmodbus itself, 200 times."""
+    lib, ctypes = _libmodbus()
+    with emulator(profile, valves=4, start_delay=0.0) as emu:
+        ctx = lib.modbus_new_tcp(b"127.0.0.1", emu.port)
+        assert ctx
+        try:
+            assert lib.modbus_set_slave(ctx, 1) == 0
+            assert lib.modbus_set_response_timeout(ctx, 2, 0) == 0
+            assert lib.modbus_connect(ctx) == 0, os.strerror(ctypes.get_errno())
+            if profile == "festo_cpx":
+                out, values, inp, count = 40003, [1000, 1100, 1200, 1300], 45395, 12
+            else:
+                assert lib.modbus_write_register(ctx, 40001, 62) == 1
+                assert lib.modbus_write_register(ctx, 40004, 62) == 1
+                out, values, inp, count = 40001, [195, 1000, 1100, 195, 1200, 1300], 45392, 6
+            words = (ctypes.c_uint16 * len(values))(*values)
+            dest = (ctypes.c_uint16 * count)()
+            for _ in range(200):
+                assert lib.modbus_write_registers(ctx, out, len(values), words) == len(values)
+                assert lib.modbus_read_input_registers(ctx, inp, count, dest) == count
+            assert lib.modbus_read_registers(ctx, out, len(values), dest) == len(values)
+            assert list(dest)[:len(values)] == values
+            # an exception reaches libmodbus as one (errno EMBXILADD = 112345678 + 2)
+            assert lib.modbus_write_register(ctx, inp, 1) == -1
+            assert ctypes.get_errno() == 112345678 + 2
+        finally:
+            lib.modbus_close(ctx)
+            lib.modbus_free(ctx)
+        assert emu.counters["answered"] >= 400
