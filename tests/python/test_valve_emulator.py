@@ -500,6 +500,7 @@ def test_cli_takes_the_bridge_config(netns, tmp_path):
 @pytest.mark.parametrize("args, key", [
     (["--profile", "festo_cpx", "--port", "0", "--fault", "flood@1"], "fault kind 'flood'"),
     (["--profile", "festo_vtem", "--port", "0", "--valves", "0"], "valves"),
+    (["--profile", "festo_cpx", "--port", "0", "--valves", "2", "--fault", "burst@1,valve=2"], "valve 2"),
 ])
 def test_cli_bad_options_exit_2(args, key):
     done = subprocess.run(_cli("emulate-valves", *args, "--lcm-url", "udpm://239.255.76.67:7667?ttl=0"),

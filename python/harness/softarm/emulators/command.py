@@ -117,6 +117,8 @@ def run_from_args(args: argparse.Namespace) -> int:
             start_in_error=args.start_in_error, publish_rate=args.publish_rate,
             lcm_url=_pick(args.lcm_url, config, "lcm_url", DEFAULT_LCM_URL),
             channel_prefix=str(config.get("channel_prefix", "SOFTARM_")))
+        for fault in faults:
+            emulator.check_fault(fault)
     except (_Bad, FaultError, ProfileError, ValueError, TypeError) as e:
         print(f"softarm emulate-valves: {e}", file=sys.stderr)
         return 2

@@ -183,11 +183,16 @@ class ValveTerminalEmulator:
     # ---- faults ----
     def inject(self, kind: str, duration: Optional[float] = None, **params) -> Fault:
         """Starts a fault now (see softarm.emulators.faults); a second of a kind replaces the first."""
-        fault = make_fault(kind, duration, **params)
-        if fault.params.get("valve") is not None and fault.params["valve"] >= self.map.valves:
-            raise ValueError(f"fault {kind}: valve {fault.params['valve']} is not one of the "
-                             f"{self.map.valves} valves")
+        fault = self.check_fault(make_fault(kind, duration, **params))
         self._call(self._begin, fault)
+        return fault
+
+    def check_fault(self, fault: Fault) -> Fault:
+        """ValueError when the fault names a valve this terminal does not have."""
+        valve = fault.params.get("valve")
+        if valve is not None and valve >= self.map.valves:
+            raise ValueError(f"fault {fault.kind}: valve {valve} is not one of the "
+                             f"{self.map.valves} valves (0..{self.map.valves - 1})")
         return fault
 
     def clear(self, kind: Optional[str] = None) -> None:
@@ -196,6 +201,7 @@ class ValveTerminalEmulator:
 
     def schedule(self, fault: Fault) -> None:
         """Starts `fault` at fault.at seconds after start (the CLI's --fault)."""
+        self.check_fault(fault)
         delay = max(0.0, fault.at - self.elapsed())
         if self._loop is None or not self._loop.is_running():
             raise RuntimeError("the emulator is not running (start() it first)")
