@@ -145,11 +145,16 @@ class ValveTerminalEmulator:
 
     def stop(self) -> None:
         self._stop.set()
-        if self._loop is not None and self._loop.is_running():
+        if self._serving():
             self._loop.call_soon_threadsafe(self._loop.stop)
         for thread in self._threads:
             thread.join(timeout=10.0)
         self._threads.clear()
+
+    def _serving(self) -> bool:
+        # Not is_running(): start() returns just before the loop's run_forever(), and
+        # callbacks queued before it runs are run by it.
+        return self._loop is not None and not self._loop.is_closed() and bool(self._threads)
 
     def __enter__(self) -> "ValveTerminalEmulator":
         return self.start()
@@ -203,13 +208,13 @@ class ValveTerminalEmulator:
         """Starts `fault` at fault.at seconds after start (the CLI's --fault)."""
         self.check_fault(fault)
         delay = max(0.0, fault.at - self.elapsed())
-        if self._loop is None or not self._loop.is_running():
+        if not self._serving():
             raise RuntimeError("the emulator is not running (start() it first)")
         self._loop.call_soon_threadsafe(lambda: self._loop.call_later(delay, self._begin, fault))
 
     def _call(self, function, argument) -> None:
         """Runs function(argument) on the server's loop and waits for it."""
-        if self._loop is None or not self._loop.is_running():
+        if not self._serving():
             raise RuntimeError("the emulator is not running (start() it first)")
         done = threading.Event()
 
