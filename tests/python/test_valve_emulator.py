@@ -196,6 +196,21 @@ def test_raw_fc16_frame_and_fc4_reply():
 
 
 # ---- first-order response -----------------------------------------------------------
+def test_regulator_change_between_boundaries_is_exact():
+    """A target changed mid-step: the closed form from the change instant, at the next boundaries."""
+    h, tau = 0.001, 0.02
+    r = Regulator(1, tau, (0.0, 600.0), h, start=0.0)
+    r.change_at(0.0104)
+    r.setpoints[0] = 100.0
+    r.advance(0.0201)                 # boundary 20
+    assert r.pressures[0] == pytest.approx(100.0 * (1 - math.exp(-(0.020 - 0.0104) / tau)), rel=1e-12)
+    r.change_at(0.02035)
+    r.setpoints[0] = 40.0
+    r.advance(0.0300)                 # boundary 30
+    p1 = 100.0 * (1 - math.exp(-(0.02035 - 0.0104) / tau))
+    assert r.pressures[0] == pytest.approx(40.0 + (p1 - 40.0) * math.exp(-(0.030 - 0.02035) / tau), rel=1e-12)
+
+
 def test_regulator_exact_steps_whatever_the_calls():
     """At every boundary the closed form; the same after one big advance or many small ones."""
     h, tau, u = 0.001, 0.02, 100.0
@@ -216,12 +231,11 @@ def test_regulator_exact_steps_whatever_the_calls():
 def test_first_order_response_against_closed_form():
     """A step through Modbus; each read is bracketed by the client's own clock.
 
-    The write takes effect at the first internal step boundary after it arrives
-    (at most one step h after the write's reply), and a read reports the
-    pressure at the last boundary before it (at most h old), one word of
-    rounding (0.1 kPa). So a read sent at r0 and answered at r1 after a write
-    sent at w0 and answered at w1 lies within
-    [closed(r0 - w1 - 2h) - 0.05, closed(r1 - w0) + 0.05] kPa.
+    The response starts at the instant the emulator takes the write (between
+    the write's send w0 and its reply w1), and a read reports the pressure as
+    of the last internal step boundary (at most h before it arrives), with one
+    word of rounding (0.05 kPa). So a read sent at r0 and answered at r1 lies
+    within [closed(r0 - h - w1) - 0.05, closed(r1 - w0) + 0.05] kPa.
     """
     h, u = 0.001, 300.0
     with emulator("festo_cpx", valves=1, step=h) as emu:
@@ -236,7 +250,7 @@ def test_first_order_response_against_closed_form():
             word = read_inputs(c, 45395, 1)[0]
             r1 = time.monotonic()
             p = word / 10.0
-            assert closed(r0 - w1 - 2 * h) - 0.05 - 1e-9 <= p <= closed(r1 - w0) + 0.05 + 1e-9, \
+            assert closed(r0 - h - w1) - 0.05 - 1e-9 <= p <= closed(r1 - w0) + 0.05 + 1e-9, \
                 (p, r0 - w1, r1 - w0)
             samples += 1
         c.close()
@@ -298,7 +312,7 @@ def test_vtem_running_transition_is_timed_by_the_emulator():
         p = emu.pressures()[0]
         h = emu.terminal.regulator.step
         closed = lambda s: 0.0 if s <= 0 else u * (1 - math.exp(-s / TAU))  # noqa: E731
-        assert closed(t - w1 - delay - 2 * h) - 1e-9 <= p <= closed(time.monotonic() - w0 - delay) + 1e-9
+        assert closed(t - h - w1 - delay) - 1e-9 <= p <= closed(time.monotonic() - w0 - delay) + 1e-9
         c.close()
 
 

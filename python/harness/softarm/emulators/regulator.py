@@ -3,15 +3,17 @@
 Each valve's outlet pressure p follows its target u (the accepted setpoint,
 clamped to the terminal's range, then limited by the physical faults) with
 time constant tau. The regulator steps on a fixed internal period h counted
-from its start on the monotonic clock: step i covers [t0 + i h, t0 + (i+1) h]
-and applies the exact solution of tau p' = u - p for a constant u,
+from its start on the monotonic clock, with the exact solution of
+tau p' = u - p for a constant u over each interval,
 
-    p <- u + (p - u) exp(-h / tau),
+    p <- u + (p - u) exp(-dt / tau),
 
 so p at a step boundary is the closed form whatever the machine's load: an
 advance that comes late runs the missing steps, none is stretched or lost.
-A target written between boundaries takes effect at the next boundary (at
-most one period h late).
+A target that changes between two boundaries (a write, a VTEM slot starting,
+a fault) first brings p to that very instant (`change_at`), so the response
+is the closed form from the change itself; reads see p as of the last
+boundary or change (at most h old).
 
 Physical faults act on the target: a leak settles a fraction below it, a
 burst valve's outlet goes to 0, a lost supply limits every outlet to the
@@ -39,7 +41,7 @@ class Regulator:
         self.range = (float(pressure_range[0]), float(pressure_range[1]))
         self.start = start
         self.steps = 0                                   # boundaries passed since start
-        self._decay = math.exp(-self.step / self.time_constant)
+        self.time = start                                # the instant `pressures` are of
         self.pressures: List[float] = [0.0] * valves     # outlets, start exhausted
         self.setpoints: List[float] = [0.0] * valves     # accepted, clamped [kPa]
         # physical faults (None: not active)
@@ -60,18 +62,24 @@ class Regulator:
             u = min(u, self.supply)
         return u
 
-    def advance(self, now: float) -> None:
-        """Runs every step whose end boundary is at or before `now`."""
-        due = int(math.floor((now - self.start) / self.step))
-        n = due - self.steps
-        if n <= 0:
+    def _integrate(self, until: float) -> None:
+        dt = until - self.time
+        if dt <= 0:
             return
-        decay = self._decay ** n   # n steps of a constant target in one: exact as well
+        decay = math.exp(-dt / self.time_constant)
         for k in range(self.valves):
             u = self.target(k)
             self.pressures[k] = u + (self.pressures[k] - u) * decay
-        self.steps = due
+        self.time = until
 
-    def time_of_step(self, i: int) -> float:
-        """Monotonic time of boundary i."""
-        return self.start + i * self.step
+    def advance(self, now: float) -> None:
+        """Runs every step whose end boundary is at or before `now` (one exact update)."""
+        due = int(math.floor((now - self.start) / self.step))
+        if due > self.steps:
+            self._integrate(self.start + due * self.step)
+            self.steps = due
+
+    def change_at(self, t: float) -> None:
+        """Brings the outlets exactly to time t; call before a target changes at t."""
+        self.advance(t)
+        self._integrate(t)

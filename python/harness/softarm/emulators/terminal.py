@@ -51,7 +51,7 @@ class Terminal:
         for t, slot in sorted(((s.running_at, s) for s in self.slots if s.running_at is not None),
                               key=lambda item: item[0]):
             if t <= now:
-                self.regulator.advance(t)
+                self.regulator.change_at(t)
                 slot.update(t)
                 self._accept(t)
         self.regulator.advance(now)
@@ -85,6 +85,7 @@ class Terminal:
         if not values or not self.map.check(address, len(values), write=True, input_only=False):
             return ILLEGAL_ADDRESS
         now = self.sync()
+        self.regulator.change_at(now)
         for a, v in zip(range(address, address + len(values)), values):
             self.outputs[a] = int(v) & 0xFFFF
         for a in range(address, address + len(values)):     # command words after the setpoints
@@ -110,7 +111,7 @@ class Terminal:
 
     # ---- physical faults (call with the lock held) ----
     def set_physical(self, kind: str, params: dict, active: bool) -> None:
-        self.sync()
+        self.regulator.change_at(self.sync())
         valves = range(self.map.valves) if params.get("valve") is None else [params["valve"]]
         for k in valves:
             if kind == "leak":
