@@ -28,6 +28,7 @@ from pymodbus.exceptions import ModbusException  # noqa: E402
 
 from lcm_netns import Bus, netns  # noqa: E402,F401 (fixture)
 from softarm.emulators import ValveTerminalEmulator, build_map, parse_fault  # noqa: E402
+from softarm.emulators.command import listening_port  # noqa: E402
 from softarm.emulators.faults import FaultError  # noqa: E402
 from softarm.emulators.regulator import Regulator  # noqa: E402
 from softarm.lcmtypes import estop_t, terminal_pressures_t  # noqa: E402
@@ -435,8 +436,9 @@ def _cli(*args):
 def _wait_listening(proc):
     """The start-up line: '... listening on 127.0.0.1:PORT; ...' -> PORT."""
     line = proc.stdout.readline()
-    assert "listening on 127.0.0.1:" in line, line + proc.stderr.read()
-    return int(line.split("listening on 127.0.0.1:")[1].split(";")[0])
+    port = listening_port(line)
+    assert port is not None and port > 0, line + proc.stderr.read()
+    return port
 
 
 def test_cli_starts_listens_injects_and_exits_0_on_sigterm(netns, tmp_path):

@@ -15,11 +15,20 @@ import signal
 import sys
 import threading
 from pathlib import Path
-from typing import Dict
+from typing import Dict, Optional
 
-__all__ = ["add_arguments", "run_from_args"]
+__all__ = ["LISTENING", "add_arguments", "listening_port", "run_from_args"]
 
 LISTENING = "listening on"   # the start-up line contains this, then host:port
+
+
+def listening_port(line: str) -> Optional[int]:
+    """The port of the start-up line (`... listening on 127.0.0.1:PORT; ...`), else None."""
+    marker = f"{LISTENING} 127.0.0.1:"
+    if marker not in line:
+        return None
+    digits = line.split(marker, 1)[1].split(";", 1)[0]
+    return int(digits) if digits.isdigit() else None
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
