@@ -24,11 +24,18 @@ def main(argv: list[str] | None = None) -> int:
     identify = sub.add_parser("identify", help="identify k, d, alpha per segment from a pulse-train "
                                                "log and write a robot config (or --excite: write one)")
     identify_command.add_arguments(identify)
+    from softarm.mocap import zero as mocap_zero
+
+    zero = sub.add_parser("mocap-zero", help="with the arm held straight, write the softarm-mocap "
+                                             "zero offsets that make every q read 0 (docs/MOCAP.md)")
+    mocap_zero.add_arguments(zero)
     args = parser.parse_args(argv)
     if args.command in harness_cli.COMMANDS:
         return harness_cli.run(args)
     if args.command == "identify":
         return identify_command.run_from_args(args)
+    if args.command == "mocap-zero":
+        return mocap_zero.run_from_args(args)
     if args.command == "bench":
         if args.daemon:
             from softarm.bench import daemon as bench_daemon

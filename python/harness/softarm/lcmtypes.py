@@ -18,6 +18,7 @@ from softarm.controller_status_t import controller_status_t
 from softarm.estop_t import estop_t
 from softarm.input_channel_status_t import input_channel_status_t
 from softarm.mocap_body_t import mocap_body_t
+from softarm.mocap_bridge_status_t import mocap_bridge_status_t
 from softarm.mocap_frame_t import mocap_frame_t
 from softarm.plant_state_t import plant_state_t
 from softarm.recorder_ack_t import recorder_ack_t
@@ -33,8 +34,9 @@ import softarm as _package
 # it expects the package attribute to be the class (its own __init__.py, not
 # installed here, rebinds them so). Bind every type the same way.
 for _type in (contact_sensor_t, contact_transition_t, controller_status_t, estop_t,
-              input_channel_status_t, mocap_body_t, mocap_frame_t, plant_state_t, recorder_ack_t,
-              sim_clock_t, task_command_t, terminal_pressures_t, valve_command_t, valve_state_t):
+              input_channel_status_t, mocap_body_t, mocap_bridge_status_t, mocap_frame_t,
+              plant_state_t, recorder_ack_t, sim_clock_t, task_command_t, terminal_pressures_t,
+              valve_command_t, valve_state_t):
     setattr(_package, _type.__name__, _type)
 del _type
 
@@ -48,6 +50,7 @@ __all__ = [
     "estop_t",
     "input_channel_status_t",
     "mocap_body_t",
+    "mocap_bridge_status_t",
     "mocap_frame_t",
     "plant_state_t",
     "recorder_ack_t",

@@ -57,7 +57,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import yaml
 
-__all__ = ["ACCEPTANCE_KEYS", "EXPERIMENTS", "Run", "Scenario", "ScenarioError", "TaskSpec",
+__all__ = ["ACCEPTANCE_KEYS", "ConfigSection", "EXPERIMENTS", "Run", "Scenario", "ScenarioError", "TaskSpec",
            "load_scenario"]
 
 EXPERIMENTS = ("curvature", "surface", "identification")
@@ -192,6 +192,11 @@ class _Section:
         if not isinstance(v, list):
             self.fail(name, f"must be a list, got {v!r}")
         return v
+
+
+# The same strict reader for other YAML configs (softarm.mocap.config): errors are
+# ScenarioError with the message `<file>: <dotted key>: <problem>`.
+ConfigSection = _Section
 
 
 def _number(v: Any, key: str, source: str, lo: float = -math.inf, hi: float = math.inf,

@@ -1,0 +1,45 @@
+"""`softarm-mocap --config FILE [--lcm-url URL]`: the motion-capture bridge.
+
+Exit codes: 0 stopped by SIGINT/SIGTERM or at the end of a replay; 1 start-up
+failed (a configured body never seen within startup_timeout, an unreadable
+replay log); 2 a bad config or usage (one line naming the key).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from typing import List, Optional
+
+__all__ = ["main"]
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    import softarm
+    from softarm.mocap.bridge import Bridge
+    from softarm.mocap.config import MocapConfigError, load_config
+
+    p = argparse.ArgumentParser(prog="softarm-mocap", description=__doc__.splitlines()[0])
+    p.add_argument("--config", required=True, help="the bridge's config (config/mocap.yaml)")
+    p.add_argument("--lcm-url", default=None, help="LCM URL (default: the config's lcm.url)")
+    p.add_argument("--version", action="version", version=f"softarm-mocap {softarm.__version__}")
+    args = p.parse_args(argv)
+    try:
+        config = load_config(args.config)
+    except MocapConfigError as e:
+        print(f"softarm-mocap: error: {e}", file=sys.stderr)
+        return 2
+    bridge = Bridge(config, args.lcm_url)
+    bridge.install_signal_handlers()
+    code = bridge.run()
+    if not bridge.threads_done:
+        # A reader thread still blocked in the SDK cannot be finalised with (sources.py).
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
