@@ -238,6 +238,23 @@ def test_body_never_seen_is_one_error_listing_the_seen_names(netns, tmp_path):
     assert "bodies seen: seg1, seg2, seg3, table" in lines[0], lines[0]
 
 
+def test_unreachable_server_is_retried_with_capped_back_off(netns, tmp_path):
+    """A Qualisys server on 127.0.0.1 that is not there: libmotioncapture's connect fails at
+    once, the bridge retries with the back-off doubling up to max_delay, and at
+    startup_timeout stops with the error naming what it never saw and why."""
+    import re
+
+    config = write_config(tmp_path / "mocap.yaml", backend="qualisys", hostname="127.0.0.1",
+                          startup_timeout=3.0, reconnect={"initial_delay": 0.1, "max_delay": 0.4})
+    done = subprocess.run([*BRIDGE, "--config", str(config)], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 1, done.stderr
+    lines = done.stderr.strip().splitlines()
+    delays = [float(m.group(1)) for m in (re.search(r"retrying in ([0-9.]+) s", x) for x in lines) if m]
+    assert len(delays) >= 4 and delays[:4] == [0.1, 0.2, 0.4, 0.4] and max(delays) == 0.4, lines
+    assert "never seen" in lines[-1] and "seg1" in lines[-1] and "bodies seen: none" in lines[-1]
+    assert "Error connecting QTM" in lines[-1], lines[-1]
+
+
 # ---- replay: the real daemon fed by a recorded log, no plant ----------------------------------------
 Q_A = [0.10, -0.05, 0.20, 0.00, -0.15]
 Q_B = [-0.20, 0.10, 0.05, 0.15, 0.10]

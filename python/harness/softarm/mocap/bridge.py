@@ -18,11 +18,12 @@ gaps, reconnects, each body's age). SIGINT/SIGTERM end the loop: exit 0.
 
 from __future__ import annotations
 
+import math
 import signal
 import sys
 import threading
 import time
-from typing import Dict, List, Optional
+from typing import List, Optional
 
 from softarm.mocap.config import BodyConfig, MocapConfig
 from softarm.mocap.sources import SourceEnded, SourceFrame, SourceLost, make_source
@@ -69,7 +70,7 @@ class FrameBuilder:
             for body in self.bodies:
                 r = recorded.get(body.id)
                 ok = r is not None and r.tracked and all(
-                    v == v and abs(v) != float("inf") for v in (*r.position, *r.orientation))
+                    math.isfinite(v) for v in (*r.position, *r.orientation))
                 poses.append((r.position, r.orientation) if ok else None)
         else:
             poses = []
