@@ -43,6 +43,7 @@ reference_angle: 0.0       # a straight arm's in-plane angle: the daemon's base_
 latency: 0.0               # subtracted from the receipt stamp [s] (the rig's known latency)
 startup_timeout: 5.0       # every configured body seen within this, else exit 1 [s]
 frame_timeout: 1.0         # no frame for this long: the connection is lost [s]
+connect_timeout: 5.0       # a connection not made within this is lost [s]
 reconnect:
   initial_delay: 0.1       # back-off doubles from here ... [s]
   max_delay: 5.0           # ... to here [s]

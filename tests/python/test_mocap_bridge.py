@@ -249,10 +249,65 @@ def test_unreachable_server_is_retried_with_capped_back_off(netns, tmp_path):
     done = subprocess.run([*BRIDGE, "--config", str(config)], capture_output=True, text=True, timeout=60)
     assert done.returncode == 1, done.stderr
     lines = done.stderr.strip().splitlines()
-    delays = [float(m.group(1)) for m in (re.search(r"retrying in ([0-9.]+) s", x) for x in lines) if m]
+    delays = retry_delays(done.stderr)
     assert len(delays) >= 4 and delays[:4] == [0.1, 0.2, 0.4, 0.4] and max(delays) == 0.4, lines
     assert "never seen" in lines[-1] and "seg1" in lines[-1] and "bodies seen: none" in lines[-1]
     assert "Error connecting QTM" in lines[-1], lines[-1]
+
+
+def retry_delays(stderr: str) -> List[float]:
+    import re
+
+    return [float(m.group(1)) for m in re.finditer(r"retrying in ([0-9.]+) s", stderr)]
+
+
+def test_optitrack_server_lost_and_back_is_reconnected(netns, tmp_path):
+    """A Motive server (tests/python/natnet_emulator.py, NatNet over UDP on lo) streams,
+    goes silent, comes back: the bridge reads the libmotioncapture optitrack client's
+    frames, declares the connection lost after frame_timeout, retries with capped
+    back-off (attempts unanswered for connect_timeout), reconnects once the server
+    answers, and counts one reconnect."""
+    from natnet_emulator import NatNetEmulator
+
+    half = 0.15  # a rotation of 0.3 rad about the rig's up (y): (qx, qy, qz, qw)
+    rig = NatNetEmulator([(1, "seg1", (100.0, 50.0, -200.0), (0.0, math.sin(half), 0.0, math.cos(half)))])
+    config = write_config(tmp_path / "mocap.yaml", backend="optitrack", hostname="127.0.0.1",
+                          rotation="y_up_to_z_up", scale=0.001, frame_timeout=0.3, connect_timeout=0.5,
+                          reconnect={"initial_delay": 0.1, "max_delay": 0.4},
+                          report={"period": 0.2, "gap": 0.1})
+    procs = Processes(tmp_path)
+    bus = Bus()
+    frames = bus.collect(MOCAP, mocap_frame_t)
+    statuses = bus.collect(MOCAP_STATUS, mocap_bridge_status_t)
+    bridge = procs.start("bridge", [*BRIDGE, "--config", str(config)])
+    alive = lambda: bridge.poll() is None  # noqa: E731
+    try:
+        assert bus.wait_until(lambda: len(frames) >= 20, 60.0, alive=alive), procs.describe()
+        f = frames[-1]
+        np.testing.assert_allclose(f.bodies[0].position, [0.1, 0.2, 0.05], atol=1e-6)
+        assert f.bodies[0].tracked and angle_of(f.bodies[0].orientation) == pytest.approx(0.3, abs=1e-6)
+
+        rig.silence()
+        assert bus.wait_until(lambda: len(retry_delays(procs.stderr("bridge"))) >= 4, 60.0, alive=alive), \
+            procs.describe()
+        assert statuses[-1].connection == mocap_bridge_status_t.CONNECTION_RECONNECTING
+        before = len(frames)
+        rig.resume()
+        assert bus.wait_until(lambda: len(frames) >= before + 20 and statuses[-1].reconnects == 1
+                              and statuses[-1].connection == mocap_bridge_status_t.CONNECTION_RUNNING,
+                              60.0, alive=alive), procs.describe()
+        procs.signal("bridge", signal.SIGTERM)
+        assert procs.wait("bridge", 10.0) == 0, procs.describe()
+    finally:
+        procs.stop_all()
+        bus.close()
+        rig.close()
+    delays = retry_delays(procs.stderr("bridge"))
+    assert delays[:3] == [0.1, 0.2, 0.4] and max(delays) == 0.4, delays
+    assert "no frame for 0.3 s" in procs.stderr("bridge")
+    assert "connect_timeout" in procs.stderr("bridge")
+    assert "reconnected" in procs.stdout("bridge")
+    assert statuses[-1].gaps >= 1 and statuses[-1].last_error
 
 
 # ---- replay: the real daemon fed by a recorded log, no plant ----------------------------------------

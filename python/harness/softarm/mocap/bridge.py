@@ -165,7 +165,6 @@ class Bridge:
         self.err = err or sys.stderr
         self.builder = FrameBuilder(config)
         self.stop_event = threading.Event()
-        self.threads_done = True  # False: a reader thread is still inside the rig's SDK
 
     def _say(self, text: str, error: bool = False) -> None:
         stream = self.err if error else self.out
@@ -260,6 +259,5 @@ class Bridge:
                     self._say(line)
         finally:
             source.stop()
-            self.threads_done = source.join(2.0)
         self._say(f"softarm-mocap: stopped after {stats.frames} frames")
         return 0

@@ -8,7 +8,6 @@ replay log); 2 a bad config or usage (one line naming the key).
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from typing import List, Optional
 
@@ -32,13 +31,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         return 2
     bridge = Bridge(config, args.lcm_url)
     bridge.install_signal_handlers()
-    code = bridge.run()
-    if not bridge.threads_done:
-        # A reader thread still blocked in the SDK cannot be finalised with (sources.py).
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(code)
-    return code
+    return bridge.run()
 
 
 if __name__ == "__main__":

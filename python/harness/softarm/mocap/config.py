@@ -61,6 +61,7 @@ class MocapConfig:
     latency: float                      # subtracted from the receipt stamp [s]
     startup_timeout: float              # [s]
     frame_timeout: float                # no frame this long: the connection is lost [s]
+    connect_timeout: float              # a connection not made within this is lost [s]
     reconnect_initial: float            # back-off [s]
     reconnect_max: float
     report_period: float                # console line and SOFTARM_MOCAP_STATUS [s]
@@ -216,6 +217,7 @@ def _load(path: Path) -> MocapConfig:
         latency=top.number("latency", 0.0, lo=0.0, hi=1.0),
         startup_timeout=top.number("startup_timeout", 5.0, lo=0.0, lo_open=True),
         frame_timeout=top.number("frame_timeout", 1.0, lo=0.0, lo_open=True),
+        connect_timeout=top.number("connect_timeout", 5.0, lo=0.0, lo_open=True),
         reconnect_initial=reconnect_initial, reconnect_max=reconnect_max,
         report_period=report_period, report_gap=report_gap, lcm_url=lcm_url, channel_prefix=prefix,
         zero_offsets=offsets)

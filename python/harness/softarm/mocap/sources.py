@@ -7,12 +7,13 @@ source, and say when the connection is lost (SourceLost) or a replay is over
 (SourceEnded).
 
 RigSource: libmotioncapture's `connect(backend, options)` and
-`waitForNextFrame()` both block (in C++, with the GIL released), for as long
-as the server makes them, so they run in a reader thread of their own, one per
-connection. The bridge waits on the thread's queue with a timeout: a
-connection that raises, or sends nothing for `frame_timeout`, is lost; the
-bridge abandons its thread (it cannot be interrupted inside the SDK; whatever it
-still delivers is dropped with its queue) and connects afresh.
+`waitForNextFrame()` both block inside the vendor SDKs for as long as the server
+makes them (connect() even holding the GIL), so each connection runs in a reader
+process of its own (forked), which stamps each frame the moment
+waitForNextFrame() returns and sends it through a pipe. A connection that
+fails, is not made within `connect_timeout`, or sends nothing for
+`frame_timeout`, is lost: the bridge kills its process and connects afresh.
+The reader dies with the bridge (PR_SET_PDEATHSIG).
 
 ReplaySource: the mocap_frame_t of a recorded lcmlog, in order, each handed
 over at its recorded spacing (the frames' own capture stamps, scheduled
@@ -22,7 +23,6 @@ drift) and stamped with the host's clock when handed over.
 
 from __future__ import annotations
 
-import queue
 import threading
 import time
 from dataclasses import dataclass
@@ -56,6 +56,38 @@ def _realtime_us() -> int:
     return time.time_ns() // 1000
 
 
+def _read_rig(out, backend: str, options: Dict[str, str]) -> None:
+    """The reader process: connect, then one ("frame", SourceFrame) per frame, stamped
+    the moment waitForNextFrame() returns; ("error", text) and exit on any failure."""
+    import ctypes
+    import signal
+
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the bridge's handlers
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    try:
+        ctypes.CDLL(None).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG: gone with the bridge
+    except (OSError, AttributeError):
+        pass
+    try:
+        import motioncapture
+
+        rig = motioncapture.connect(backend, options)
+        out.send(("connected", None))
+        while True:
+            rig.waitForNextFrame()
+            receipt = _realtime_us()
+            bodies = {name: (np.array(body.position, dtype=float),
+                             np.array([body.rotation.w, body.rotation.x, body.rotation.y,
+                                       body.rotation.z], dtype=float))
+                      for name, body in rig.rigidBodies.items()}
+            out.send(("frame", SourceFrame(receipt, bodies)))
+    except Exception as e:  # noqa: BLE001 (anything the SDK raises is a lost connection)
+        try:
+            out.send(("error", f"{type(e).__name__}: {e}"))
+        except OSError:
+            pass
+
+
 class RigSource:
     """A lab's mocap system (or libmotioncapture's `mock`) through `motioncapture`."""
 
@@ -63,54 +95,47 @@ class RigSource:
         self.backend = config.backend
         self.options = dict(config.options)
         self.frame_timeout = config.frame_timeout
+        self.connect_timeout = config.connect_timeout
         self.seen: Set[str] = set()
-        self._queue: Optional[queue.Queue] = None
-        self._abandoned: Optional[threading.Event] = None
+        self._process = None
+        self._pipe = None
         self._connected = False
-        self._threads: List[threading.Thread] = []
 
     def start(self) -> None:
-        """Starts a connection attempt (in its reader thread)."""
-        self._queue = queue.Queue()
-        self._abandoned = threading.Event()
+        """Starts a connection attempt (in its reader process)."""
+        import multiprocessing
+
+        context = multiprocessing.get_context("fork")
+        self._pipe, child_end = context.Pipe(duplex=False)
+        self._process = context.Process(target=_read_rig, args=(child_end, self.backend, self.options),
+                                        name=f"softarm-mocap {self.backend}", daemon=True)
+        self._process.start()
+        child_end.close()
         self._connected = False
-        thread = threading.Thread(target=self._read, args=(self._queue, self._abandoned),
-                                  name=f"softarm-mocap {self.backend}", daemon=True)
-        thread.start()
-        self._threads = [t for t in self._threads if t.is_alive()] + [thread]
-
-    def _read(self, out: queue.Queue, abandoned: threading.Event) -> None:
-        try:
-            import motioncapture
-
-            rig = motioncapture.connect(self.backend, self.options)
-            out.put(("connected", None))
-            while not abandoned.is_set():
-                rig.waitForNextFrame()
-                receipt = _realtime_us()
-                bodies = {name: (np.array(body.position, dtype=float),
-                                 np.array([body.rotation.w, body.rotation.x, body.rotation.y,
-                                           body.rotation.z], dtype=float))
-                          for name, body in rig.rigidBodies.items()}
-                out.put(("frame", SourceFrame(receipt, bodies)))
-        except Exception as e:  # noqa: BLE001 (anything the SDK raises is a lost connection)
-            out.put(("error", f"{type(e).__name__}: {e}"))
+        self._started = self._last = time.monotonic()
 
     def get(self, timeout: float) -> Optional[SourceFrame]:
         """The next frame, or None when `timeout` passes first. Raises SourceLost when the
-        connection failed, or has delivered nothing for frame_timeout once connected."""
-        assert self._queue is not None, "start() first"
+        connection failed, was not made within connect_timeout, or has delivered nothing
+        for frame_timeout."""
+        assert self._pipe is not None, "start() first"
         deadline = time.monotonic() + timeout
         while True:
-            wait = deadline - time.monotonic()
+            now = time.monotonic()
+            if self._connected and now - self._last >= self.frame_timeout:
+                raise SourceLost(f"no frame for {self.frame_timeout:g} s")
+            if not self._connected and now - self._started >= self.connect_timeout:
+                raise SourceLost(f"no answer from the server within connect_timeout "
+                                 f"({self.connect_timeout:g} s)")
+            wait = deadline - now
             if wait <= 0:
                 return None
-            try:
-                kind, item = self._queue.get(timeout=min(wait, self.frame_timeout))
-            except queue.Empty:
-                if self._connected and time.monotonic() - self._last >= self.frame_timeout:
-                    raise SourceLost(f"no frame for {self.frame_timeout:g} s") from None
+            if not self._pipe.poll(min(wait, 0.05)):
                 continue
+            try:
+                kind, item = self._pipe.recv()
+            except (EOFError, OSError):
+                raise SourceLost("the reader process ended") from None
             if kind == "error":
                 raise SourceLost(item)
             self._last = time.monotonic()
@@ -121,19 +146,15 @@ class RigSource:
             return item
 
     def stop(self) -> None:
-        if self._abandoned is not None:
-            self._abandoned.set()
-        self._queue = None
-
-    def join(self, timeout: float) -> bool:
-        """Waits up to `timeout` for every reader thread to return (a live rig's next frame
-        ends it); False if one is still blocked in the SDK. Python must then not finalise
-        with it (the thread would be unwound through pybind11's GIL guard: std::terminate),
-        so the caller ends the process with os._exit."""
-        deadline = time.monotonic() + timeout
-        for t in self._threads:
-            t.join(max(0.0, deadline - time.monotonic()))
-        return not any(t.is_alive() for t in self._threads)
+        """Ends the reader process: it may be blocked inside the SDK, which nothing else
+        interrupts (libmotioncapture's connect() even holds the GIL while it waits)."""
+        if self._process is not None:
+            self._process.kill()
+            self._process.join(5.0)
+            self._process = None
+        if self._pipe is not None:
+            self._pipe.close()
+            self._pipe = None
 
 
 class ReplaySource:
@@ -195,9 +216,6 @@ class ReplaySource:
 
     def stop(self) -> None:
         self._stop.set()
-
-    def join(self, timeout: float) -> bool:
-        return True
 
 
 def make_source(config: MocapConfig):
