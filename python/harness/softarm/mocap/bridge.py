@@ -214,11 +214,24 @@ class Bridge:
         delay = c.reconnect_initial
         lost = False
         next_report = time.monotonic() + c.report_period
+        retry_at: Optional[float] = None  # after a loss: when to connect again
         source.start()
         try:
             while not self.stop_event.is_set():
-                if not started and time.monotonic() >= startup_deadline:
+                now = time.monotonic()
+                if not started and now >= startup_deadline:
                     return self._startup_failure(source)
+                if now >= next_report:  # also while waiting to reconnect
+                    next_report = max(next_report + c.report_period, now)
+                    status, line = stats.report(_now_us())
+                    self.lcm.publish(c.status_channel, status.encode())
+                    self._say(line)
+                if retry_at is not None:
+                    if now < retry_at:
+                        self.stop_event.wait(min(0.1, retry_at - now))
+                        continue
+                    retry_at = None
+                    source.start()
                 try:
                     frame = source.get(0.1)
                 except SourceLost as e:
@@ -229,10 +242,8 @@ class Bridge:
                     self._say(f"softarm-mocap: connection lost: {e}; retrying in {delay:g} s",
                               error=True)
                     source.stop()
-                    if self.stop_event.wait(delay):
-                        break
+                    retry_at = time.monotonic() + delay
                     delay = min(2.0 * delay, c.reconnect_max)
-                    source.start()
                     continue
                 except SourceEnded:
                     self._say(f"softarm-mocap: replay finished after {stats.frames} frames")
@@ -252,11 +263,6 @@ class Bridge:
                         started = True
                         self._say("softarm-mocap: every configured body seen: "
                                   + ", ".join(b.name for b in c.bodies))
-                if time.monotonic() >= next_report:
-                    next_report += c.report_period
-                    status, line = stats.report(_now_us())
-                    self.lcm.publish(c.status_channel, status.encode())
-                    self._say(line)
         finally:
             source.stop()
         self._say(f"softarm-mocap: stopped after {stats.frames} frames")
