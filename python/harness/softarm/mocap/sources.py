@@ -76,11 +76,10 @@ def _read_rig(out, backend: str, options: Dict[str, str]) -> None:
         while True:
             rig.waitForNextFrame()
             receipt = _realtime_us()
-            bodies = {name: (np.array(body.position, dtype=float),
-                             np.array([body.rotation.w, body.rotation.x, body.rotation.y,
-                                       body.rotation.z], dtype=float))
-                      for name, body in rig.rigidBodies.items()}
-            out.send(("frame", SourceFrame(receipt, bodies)))
+            # Plain floats through the pipe (pickling arrays costs more than the frame).
+            bodies = [(name, *map(float, body.position), body.rotation.w, body.rotation.x,
+                       body.rotation.y, body.rotation.z) for name, body in rig.rigidBodies.items()]
+            out.send(("frame", (receipt, bodies)))
     except Exception as e:  # noqa: BLE001 (anything the SDK raises is a lost connection)
         try:
             out.send(("error", f"{type(e).__name__}: {e}"))
@@ -142,8 +141,10 @@ class RigSource:
             if kind == "connected":
                 self._connected = True
                 continue
-            self.seen.update(item.rig_bodies)
-            return item
+            receipt, bodies = item
+            frame = SourceFrame(receipt, {b[0]: (np.array(b[1:4]), np.array(b[4:8])) for b in bodies})
+            self.seen.update(frame.rig_bodies)
+            return frame
 
     def stop(self) -> None:
         """Ends the reader process: it may be blocked inside the SDK, which nothing else
