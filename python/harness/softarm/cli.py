@@ -31,6 +31,11 @@ def main(argv: list[str] | None = None) -> int:
     emulate_command.add_arguments(emulate)
     estop = sub.add_parser("estop", help="latched emergency stop for softarm-valves (--reset releases it)")
     estop_command.add_arguments(estop)
+    from softarm.mocap import zero as mocap_zero
+
+    zero = sub.add_parser("mocap-zero", help="with the arm held straight, write the softarm-mocap "
+                                             "zero offsets that make every q read 0 (docs/MOCAP.md)")
+    mocap_zero.add_arguments(zero)
     args = parser.parse_args(argv)
     if args.command in harness_cli.COMMANDS:
         return harness_cli.run(args)
@@ -40,6 +45,8 @@ def main(argv: list[str] | None = None) -> int:
         return emulate_command.run_from_args(args)
     if args.command == "estop":
         return estop_command.run_from_args(args)
+    if args.command == "mocap-zero":
+        return mocap_zero.run_from_args(args)
     if args.command == "bench":
         if args.daemon:
             from softarm.bench import daemon as bench_daemon
