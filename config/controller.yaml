@@ -95,3 +95,9 @@ controller:
     timeout: 0.1             # no state with a read-back for this long → FAULT [s]
     tolerance: 20.0          # |actual − setpoint| beyond this is a deviation [kPa]
     tolerance_time: 0.3      # ... for longer than this → FAULT [s]
+  commissioning:             # a real arm's closed loop only after `softarm commission` (SPEC 11, 12)
+    # required: CURVATURE / IMPEDANCE tasks are refused until a passing record
+    # of this very file (and its robot file: a content hash) is at `record`.
+    # false in simulation; set it true for a real arm.
+    required: false
+    record: commissioning.yaml   # relative to this file's directory

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <limits>
 
+#include "softarm/commissioning.hpp"
 #include "softarm/kinematics.hpp"
 
 namespace softarm {
@@ -234,6 +235,13 @@ const char* Controller::valveRefusal(int64_t now) const {
   return nullptr;
 }
 
+const char* Controller::commissioningRefusal() {
+  if (!config_.commissioning.required || commissioned_) return nullptr;
+  commissioning_problem_ = commissioningProblem(config_.commissioning.record, config_.source);
+  commissioned_ = commissioning_problem_.empty();
+  return commissioned_ ? nullptr : commissioning_problem_.c_str();
+}
+
 void Controller::faultOnValves(int64_t now) {
   if (valvesStale(now)) {
     count(Counter::kValvesStaleFaults);
@@ -406,6 +414,9 @@ const char* Controller::submitTask(const Task& task, int64_t now) {
                task.pressures.maxCoeff() > config_.actuation.p_max) {
       reason = "pressure task outside [p_min, p_max]";
     }
+  }
+  if (reason == nullptr && (task.mode == TaskMode::kCurvature || task.mode == TaskMode::kImpedance)) {
+    reason = commissioningRefusal();  // a closed loop on an arm whose wiring nobody checked
   }
   if (reason == nullptr && (task.mode == TaskMode::kCurvature || task.mode == TaskMode::kImpedance ||
                             task.mode == TaskMode::kPressure)) {

@@ -55,6 +55,17 @@ ValveMonitorConfig parseValveMonitor(const detail::YamlSection& s, const SafetyC
   return c;
 }
 
+CommissioningConfig parseCommissioning(const detail::YamlSection& s, const std::string& config_path) {
+  s.rejectUnknownKeys({"required", "record"});
+  CommissioningConfig c;
+  c.required = s.booleanOr("required", c.required);
+  std::string record = s.stringOr("record", "commissioning.yaml");
+  if (record.empty()) s.fail("record", "is empty");
+  if (record[0] != '/') record = directoryOf(config_path) + "/" + record;
+  c.record = record;
+  return c;
+}
+
 }  // namespace
 
 ControllerConfig loadControllerConfig(const std::string& path) {
@@ -81,7 +92,8 @@ ControllerConfig loadControllerConfig(const std::string& path) {
 
   const detail::YamlSection ctl = root.section("controller");
   ctl.rejectUnknownKeys({"rate", "status_rate", "curvature_limit", "estimator", "curvature",
-                         "impedance", "contact", "filter", "actuation", "safety", "valves"});
+                         "impedance", "contact", "filter", "actuation", "safety", "valves",
+                         "commissioning"});
   c.rate = ctl.number("rate", 1.0, 100000.0);
   c.status_rate = ctl.number("status_rate", 0.1, c.rate);
   c.curvature_limit = ctl.numberOr("curvature_limit", c.curvature_limit, 1e-3, kInf);
@@ -91,6 +103,7 @@ ControllerConfig loadControllerConfig(const std::string& path) {
   c.actuation = parsePressureLimits(ctl.section("actuation"), n, c.robot.actuator_gain);
   c.safety = parseSafety(ctl.section("safety"));
   if (ctl.has("valves")) c.valves = parseValveMonitor(ctl.section("valves"), c.safety);
+  if (ctl.has("commissioning")) c.commissioning = parseCommissioning(ctl.section("commissioning"), path);
 
   const ImpedanceTaskConfig task = parseImpedanceTask(doc, path, n);
   c.impedance = task.gains;

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 
 #include "softarm/config_error.hpp"
@@ -99,6 +100,93 @@ TEST_F(Commissioning, MissingFailedForeignOrMalformedRecordsAreRefusedWithTheRea
   EXPECT_NE(malformed.find("is not a commissioning record"), std::string::npos) << malformed;
   const std::string wrong_type = commissioningProblem(write("bad2.yaml", "config_hash: x\npassed: maybe\n"), config());
   EXPECT_NE(wrong_type.find("passed must be true/false"), std::string::npos) << wrong_type;
+}
+
+}  // namespace
+}  // namespace softarm
+
+// ---- the Controller's gate: closed loop only with a matching passing record ----
+#include "softarm/controller.hpp"
+#include "softarm/controller_config.hpp"
+#include "softarm/curvature_reference.hpp"
+
+namespace softarm {
+namespace {
+
+class CommissioningGate : public Commissioning {
+ protected:
+  // The shipped controller config with commissioning required, in the test's directory.
+  std::string realArmConfig() {
+    std::ifstream in(std::string(SOFTARM_SOURCE_DIR) + "/config/controller.yaml");
+    std::ostringstream text;
+    text << in.rdbuf();
+    std::string s = text.str();
+    const auto at = s.find("    required: false");
+    EXPECT_NE(at, std::string::npos);
+    s.replace(at, std::string("    required: false").size(), "    required: true");
+    const auto robot = s.find("robot_file: robot.yaml");
+    s.replace(robot, std::string("robot_file: robot.yaml").size(),
+              std::string("robot_file: ") + SOFTARM_SOURCE_DIR + "/config/robot.yaml");
+    return write("arm.yaml", s);
+  }
+  static Task curvature(int n) {
+    Task t;
+    t.mode = TaskMode::kCurvature;
+    t.reference = std::make_shared<CurvatureReference>(CurvatureReference::constant(Eigen::VectorXd::Zero(n)));
+    return t;
+  }
+};
+
+TEST_F(CommissioningGate, ClosedLoopTasksWaitForAMatchingPassingRecord) {
+  const std::string path = realArmConfig();
+  const ControllerConfig config = loadControllerConfig(path);
+  ASSERT_TRUE(config.commissioning.required);
+  EXPECT_EQ(config.commissioning.record, (dir_ / "commissioning.yaml").string());
+  Controller controller(config);
+  const int n = controller.model().n();
+
+  const char* refused = controller.submitTask(curvature(n), 0);
+  ASSERT_NE(refused, nullptr);
+  EXPECT_NE(std::string(refused).find("not commissioned: no commissioning record"), std::string::npos) << refused;
+  Task impedance;
+  impedance.mode = TaskMode::kImpedance;
+  EXPECT_NE(controller.submitTask(impedance, 0), nullptr);
+  // Open-loop tasks are what commissioning itself sends.
+  Task pressure;
+  pressure.mode = TaskMode::kPressure;
+  pressure.pressures = Eigen::VectorXd::Constant(2 * n, config.actuation.p_bias);
+  EXPECT_EQ(controller.submitTask(pressure, 0), nullptr);
+
+  write("commissioning.yaml", "config_hash: \"" + configHash(path) + "\"\npassed: false\n");
+  refused = controller.submitTask(curvature(n), 0);
+  ASSERT_NE(refused, nullptr);
+  EXPECT_NE(std::string(refused).find("failed"), std::string::npos) << refused;
+
+  // A passing record written while the daemon runs counts at the next task.
+  write("commissioning.yaml", "config_hash: \"" + configHash(path) + "\"\npassed: true\n");
+  EXPECT_EQ(controller.submitTask(curvature(n), 0), nullptr);
+}
+
+TEST_F(CommissioningGate, NotRequiredMeansNoRecordIsRead) {
+  Controller controller(loadControllerConfig(std::string(SOFTARM_SOURCE_DIR) + "/config/controller.yaml"));
+  EXPECT_EQ(controller.submitTask(curvature(controller.model().n()), 0), nullptr);
+}
+
+TEST_F(CommissioningGate, ConfigKeysAreChecked) {
+  std::string s = "robot_file: " + std::string(SOFTARM_SOURCE_DIR) + "/config/robot.yaml\n";
+  std::ifstream in(std::string(SOFTARM_SOURCE_DIR) + "/config/controller.yaml");
+  std::ostringstream text;
+  text << in.rdbuf();
+  std::string doc = text.str();
+  doc.replace(doc.find("    required: false"), std::string("    required: false").size(), "    required: maybe");
+  doc.replace(doc.find("robot_file: robot.yaml"), std::string("robot_file: robot.yaml").size(),
+              s.substr(0, s.size() - 1));
+  try {
+    loadControllerConfig(write("bad.yaml", doc));
+    FAIL() << "expected a ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.key(), "controller.commissioning.required");
+  }
 }
 
 }  // namespace

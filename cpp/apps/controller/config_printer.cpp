@@ -149,6 +149,9 @@ std::string effectiveConfigYaml(const DaemonConfig& config) {
       << "    timeout: " << number(v.timeout) << "\n"
       << "    tolerance: " << number(v.tolerance) << "\n"
       << "    tolerance_time: " << number(v.tolerance_time) << "\n";
+  out << "  commissioning:\n"
+      << "    required: " << (c.commissioning.required ? "true" : "false") << "\n"
+      << "    record: " << quoted(c.commissioning.record) << "\n";
 
   out << "lcm:\n"
       << "  url: " << quoted(config.lcm.url) << "\n"

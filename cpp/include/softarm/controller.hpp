@@ -256,6 +256,10 @@ class Controller {
   int deviatingChamber() const;    // beyond tolerance for longer than tolerance_time, or -1
   bool anyChamberDeviates() const; // beyond tolerance in its last read-back
   const char* valveRefusal(int64_t now) const;  // why the bridge forbids driving tasks, or nullptr
+  // Why closed loop is not allowed (controller.commissioning.required and no
+  // matching passing record), or nullptr. Re-reads the record while refused —
+  // a task submission, never a tick — so a fresh commissioning counts at once.
+  const char* commissioningRefusal();
   void faultOnValves(int64_t now);
   // The stamp checks shared by every channel: nullptr, or the rejection
   // (counted and reported on `input`).
@@ -319,6 +323,8 @@ class Controller {
   Eigen::VectorXd deviating_actual_, deviating_setpoint_;  // of the latest deviating read
   std::string valve_stale_text_;          // built once: names the timeout
   std::array<char, 192> valve_fault_text_{};  // the deviation fault's reason (no allocation)
+  bool commissioned_ = false;             // a matching passing record was seen
+  std::string commissioning_problem_;     // why not, as the last check found
 };
 
 }  // namespace softarm

@@ -45,6 +45,15 @@ struct ValveMonitorConfig {
   double tolerance_time = 0.3;   // [s] continuously beyond tolerance -> FAULT
 };
 
+// controller.commissioning (optional; SPEC 11, 12): on a real arm, closed-loop
+// tasks (CURVATURE, IMPEDANCE) are refused until a passing commissioning
+// record of `softarm commission` matches this config (softarm/commissioning.hpp).
+struct CommissioningConfig {
+  bool required = false;
+  std::string record;  // resolved path; the key is relative to the config's directory (default
+                       // commissioning.yaml beside it)
+};
+
 struct NamedSurface {
   std::string name;
   Surface surface;
@@ -65,6 +74,7 @@ struct ControllerConfig {
   PressureLimits actuation;
   SafetyConfig safety;
   ValveMonitorConfig valves;
+  CommissioningConfig commissioning;
 };
 
 ControllerConfig loadControllerConfig(const std::string& path);

@@ -97,6 +97,12 @@ def prepare_run(scenario: Scenario, run: Run, directory: Path) -> PreparedRun:
     # -- controller: overrides, robot file beside it, loaded by the core's loader
     base = _load_yaml(scenario.controller)
     controller_doc = apply_overrides(base, run.controller_overrides, source, str(scenario.controller))
+    commissioning = controller_doc.get("controller", {}).get("commissioning")
+    if isinstance(commissioning, dict) and commissioning.get("required"):
+        # A harness run is the simulated arm (or, --hardware, a check against the
+        # lab's daemon, which judges its own record): the copy's hash could never
+        # match a record made for the original file anyway.
+        commissioning["required"] = False
     if "robot_file" in controller_doc:
         robot_src = (scenario.controller.parent / str(controller_doc["robot_file"])).resolve()
         if not robot_src.is_file():
