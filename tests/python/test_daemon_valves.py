@@ -126,7 +126,8 @@ def test_daemon_watches_the_bridge_healthy_deviating_silent(session, tmp_path):
     match = re.fullmatch(r"chamber 3 \(segment 2 b\): actual 0\.0 kPa vs setpoint ([0-9.]+) kPa for "
                          r"([0-9.]+) s: leak, burst or lost supply", reason)
     assert match, reason
-    assert float(match.group(1)) > 20.0 and float(match.group(2)) > TOLERANCE_TIME
+    # More than tolerance_time, printed to 10 ms.
+    assert float(match.group(1)) > 20.0 and float(match.group(2)) >= TOLERANCE_TIME
     assert time.time() - burst_at > TOLERANCE_TIME
     assert counters(fault)["valves.deviation_faults"] == 1
     # The existing FAULT path: VENT commanded, the integrators frozen.
