@@ -20,8 +20,9 @@ import pytest
 from softarm.valve_state_t import valve_state_t
 
 from daemon_support import (N, TASK, WALL_DAEMON_ARGS, WALL_PLANT_PRIORITY, S, Session, V, constant_curvature,
-                            controller_binary, counters, edited_controller_config, mocap_frame)
-from lcm_netns import netns  # noqa: F401 (fixture)
+                            controller_binary, counters, edited_controller_config, mocap_frame,
+                            preload_library)
+from lcm_netns import build_dir, netns  # noqa: F401 (fixture)
 
 VALVE_STATE = "SOFTARM_VALVE_STATE"
 TIMEOUT = 0.5  # [s] generous: the test's publisher shares a busy machine
@@ -154,6 +155,34 @@ def test_daemon_watches_the_bridge_healthy_deviating_silent(session, tmp_path):
     assert fault_cmd.utime - silent_from >= TIMEOUT * 1e6 - 10_000
     assert counters(stale)["valves.stale_faults"] == 1
     assert session.daemon_alive()
+
+
+def test_watching_the_bridge_does_not_allocate_in_the_loop(session, tmp_path):
+    library = preload_library()
+    if library is None:
+        pytest.skip(f"{build_dir()}/libsoftarm_alloc_preload.so is not built")
+    config = edited_controller_config(tmp_path, "alloc", {
+        "controller.valves.monitor": "true", "controller.valves.timeout": str(TIMEOUT),
+        "controller.safety.mocap_timeout": "1.0"})
+    session.start_daemon(config, "wall", extra_env={"LD_PRELOAD": library})
+    session.start_plant(clock_mode="wall")
+    bridge = Bridge(session)
+    first = bridge.wait_status(lambda s: s.mocap_age < 0.05 and channel(s, "valves").accepted > 10, 20.0,
+                               "mocap and valve states")
+    assert "loop.heap_allocations" in counters(first), "the daemon did not find the preload's counter"
+    session.send(TASK, constant_curvature([-0.1] * N, True, utime=session.now_utime()))
+    start = bridge.wait_status(lambda s: s.state == S.STATE_TRACKING, 5.0, "TRACKING")
+    bridge.wait_status(lambda s: s.utime >= start.utime + 500_000, 10.0, "warm-up")
+    # The window: states, wire garbage on the channel, a deviation FAULT and its reason.
+    session.send(VALVE_STATE, b"\x00" * 40)
+    session.send(VALVE_STATE, valve_state([50.0] * (2 * N), [50.0] * (2 * N), 0).encode()[:-3])
+    bridge.burst = 5
+    fault = bridge.wait_status(lambda s: s.state == S.STATE_FAULT, 5.0, "the deviation FAULT")
+    assert fault.fault_reason.startswith("chamber 5 (segment 3 b)"), fault.fault_reason
+    end = bridge.wait_status(lambda s: s.utime >= fault.utime + 500_000, 10.0, "0.5 s in FAULT")
+    k = counters(end)
+    assert k["valves.bad_fingerprint"] + k["valves.truncated"] == 2, k
+    assert k["loop.heap_allocations"] == 0, k
 
 
 def test_monitor_with_the_sim_clock_or_a_bad_key_exits_2(tmp_path):
