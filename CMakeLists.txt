@@ -101,8 +101,10 @@ if(SOFTARM_BUILD_APPS)
   target_link_libraries(softarm-plant PRIVATE softarm_plant softarm_core softarm_lcmtypes
     CLI11::CLI11)
   add_dependencies(softarm-plant softarm_lcmtypes_gen)
+  add_subdirectory(cpp/apps/common)
   add_subdirectory(cpp/apps/controller)
   add_subdirectory(cpp/apps/recorder)
+  add_subdirectory(cpp/apps/valves)
 endif()
 
 # ---- tests ----
@@ -111,6 +113,14 @@ if(SOFTARM_BUILD_TESTS)
   find_package(GTest REQUIRED)
   include(GoogleTest)
   file(GLOB SOFTARM_CPP_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/*_test.cpp)
+  # The valve bridge's tests need its library (built with the apps) and their
+  # in-process Modbus server.
+  file(GLOB SOFTARM_VALVES_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/valves_*_test.cpp)
+  if(SOFTARM_BUILD_APPS)
+    list(APPEND SOFTARM_CPP_TESTS ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/modbus_test_server.cpp)
+  else()
+    list(REMOVE_ITEM SOFTARM_CPP_TESTS ${SOFTARM_VALVES_TESTS})
+  endif()
   add_executable(softarm_tests ${SOFTARM_CPP_TESTS} ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/alloc_counter.cpp)
   # cpp/src too: the plant's private units (e.g. its CVODE linear solver) have
   # tests of their own, against SUNDIALS' dense solver as the reference.
@@ -118,6 +128,9 @@ if(SOFTARM_BUILD_TESTS)
     ${CMAKE_CURRENT_SOURCE_DIR}/cpp/src)
   target_link_libraries(softarm_tests PRIVATE softarm_plant softarm_core GTest::gtest_main
     SUNDIALS::sunlinsoldense_shared SUNDIALS::sunmatrixdense_shared SUNDIALS::nvecserial_shared)
+  if(SOFTARM_BUILD_APPS)
+    target_link_libraries(softarm_tests PRIVATE softarm_valves)
+  endif()
   target_compile_definitions(softarm_tests PRIVATE
     SOFTARM_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
   gtest_discover_tests(softarm_tests DISCOVERY_TIMEOUT 60)

@@ -8,11 +8,13 @@
 #include <string>
 #include <vector>
 
-#include "lcm_bus.hpp"
+#include "common/lcm_bus.hpp"
 #include "softarm/controller.hpp"
 #include "softarm/valve_command_t.hpp"
 
 namespace softarm::daemon {
+
+using apps::LcmBus;
 
 class CommandPublisher {
  public:

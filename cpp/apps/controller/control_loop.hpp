@@ -27,19 +27,23 @@
 #include <cstdint>
 #include <string>
 
-#include "allocation_probe.hpp"
+#include "common/allocation_probe.hpp"
 #include "command_publisher.hpp"
 #include "daemon_config.hpp"
 #include "daemon_counters.hpp"
 #include "input_channels.hpp"
-#include "lcm_bus.hpp"
-#include "sd_notify.hpp"
+#include "common/lcm_bus.hpp"
+#include "common/sd_notify.hpp"
 #include "softarm/controller.hpp"
 #include "status_publisher.hpp"
 #include "task_conversion.hpp"
 #include "timing_stats.hpp"
 
 namespace softarm::daemon {
+
+using apps::AllocationProbe;
+using apps::LcmBus;
+using apps::SdNotifier;
 
 enum class ClockMode { kWall, kSim };
 

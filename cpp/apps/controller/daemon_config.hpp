@@ -1,5 +1,6 @@
 // The daemon's configuration: the core's ControllerConfig (robot, surfaces,
-// controller) plus the top-level `lcm` section the core leaves to the daemon.
+// controller) plus the top-level `lcm` section the core leaves to the daemon
+// (common/lcm_config.hpp, shared with softarm-valves).
 //
 //   lcm:                                    # optional; these are the defaults
 //     url: "udpm://239.255.76.67:7667?ttl=0"
@@ -11,17 +12,15 @@
 
 #include <string>
 
+#include "common/lcm_config.hpp"
 #include "softarm/controller_config.hpp"
 
 namespace softarm::daemon {
 
-inline constexpr const char* kDefaultLcmUrl = "udpm://239.255.76.67:7667?ttl=0";
-inline constexpr const char* kDefaultChannelPrefix = "SOFTARM_";
-
-struct LcmConfig {
-  std::string url = kDefaultLcmUrl;
-  std::string channel_prefix = kDefaultChannelPrefix;
-};
+using apps::kDefaultChannelPrefix;
+using apps::kDefaultLcmUrl;
+using apps::LcmConfig;
+using apps::validateLcmUrl;
 
 struct DaemonConfig {
   ControllerConfig controller;
@@ -30,9 +29,5 @@ struct DaemonConfig {
 
 // loadControllerConfig(path) and the `lcm` section of the same file.
 DaemonConfig loadDaemonConfig(const std::string& path);
-
-// The checks of the `lcm` keys, also applied to --lcm-url; `key` names the
-// value in the error ("lcm.url" or "--lcm-url").
-void validateLcmUrl(const std::string& source, const std::string& key, const std::string& url);
 
 }  // namespace softarm::daemon

@@ -18,9 +18,9 @@
 #include "config_printer.hpp"
 #include "control_loop.hpp"
 #include "daemon_config.hpp"
-#include "lcm_bus.hpp"
+#include "common/lcm_bus.hpp"
 #include "realtime_setup.hpp"
-#include "sd_notify.hpp"
+#include "common/sd_notify.hpp"
 #include "softarm/config_error.hpp"
 
 namespace {

@@ -10,12 +10,14 @@
 #include <vector>
 
 #include "daemon_counters.hpp"
-#include "lcm_bus.hpp"
+#include "common/lcm_bus.hpp"
 #include "softarm/controller.hpp"
 #include "softarm/controller_status_t.hpp"
 #include "timing_stats.hpp"
 
 namespace softarm::daemon {
+
+using apps::LcmBus;
 
 struct LoopFigures {
   const TimingStats* timing = nullptr;

@@ -4,7 +4,7 @@
 
 #include <stdexcept>
 
-namespace softarm::daemon {
+namespace softarm::apps {
 
 LcmBus::LcmBus(const std::string& url) {
   lcm_ = lcm_create(url.c_str());
@@ -58,4 +58,4 @@ bool LcmBus::publish(const std::string& channel, const uint8_t* data, int size) 
   return lcm_publish(lcm_, channel.c_str(), data, static_cast<unsigned int>(size)) == 0;
 }
 
-}  // namespace softarm::daemon
+}  // namespace softarm::apps

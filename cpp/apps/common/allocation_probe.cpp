@@ -2,10 +2,10 @@
 
 #include <dlfcn.h>
 
-namespace softarm::daemon {
+namespace softarm::apps {
 
 AllocationProbe::AllocationProbe() {
   count_ = reinterpret_cast<CountFunction>(::dlsym(RTLD_DEFAULT, kAllocationCountSymbol));
 }
 
-}  // namespace softarm::daemon
+}  // namespace softarm::apps

@@ -1,7 +1,7 @@
-// LD_PRELOAD library for the daemon tests: interposes the glibc malloc family
+// LD_PRELOAD library for the daemons' tests: interposes the glibc malloc family
 // (operator new of libstdc++ allocates through malloc, so C++ allocations are
 // seen too) and counts allocations per thread. It exports
-// softarm_thread_allocation_count(), which the daemon's AllocationProbe
+// softarm_thread_allocation_count(), which the daemons' AllocationProbe
 // finds with dlsym. Not installed; tests only.
 #include <cstddef>
 #include <cstdint>

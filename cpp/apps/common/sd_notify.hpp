@@ -2,7 +2,7 @@
 // "KEY=VALUE\n..." sent to the AF_UNIX socket named by $NOTIFY_SOCKET (a path,
 // or '@' for a name in the abstract namespace). The watchdog interval comes
 // from $WATCHDOG_USEC (honoured only when $WATCHDOG_PID is unset or ours);
-// the daemon pings at half of it. Without $NOTIFY_SOCKET every call is a no-op.
+// the daemons ping at half of it. Without $NOTIFY_SOCKET every call is a no-op.
 //
 // The socket and address are set up in the constructor; notify() is one
 // non-blocking sendto() and never allocates, so the loop can call it.
@@ -14,7 +14,7 @@
 #include <cstdint>
 #include <string>
 
-namespace softarm::daemon {
+namespace softarm::apps {
 
 class SdNotifier {
  public:
@@ -44,4 +44,4 @@ class SdNotifier {
   std::string problem_;
 };
 
-}  // namespace softarm::daemon
+}  // namespace softarm::apps

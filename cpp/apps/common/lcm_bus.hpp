@@ -1,4 +1,4 @@
-// The daemon's LCM connection through the C API: lcm_handle() dispatches to C
+// The daemons' LCM connection through the C API: lcm_handle() dispatches to C
 // callbacks with the channel as a char* (the C++ wrapper builds a std::string
 // per message), and lcm_publish() sends a buffer the caller encoded into.
 // Receiving never blocks: the loop polls the file descriptor first.
@@ -9,7 +9,7 @@
 #include <cstdint>
 #include <string>
 
-namespace softarm::daemon {
+namespace softarm::apps {
 
 class LcmBus {
  public:
@@ -40,4 +40,4 @@ class LcmBus {
   int fd_ = -1;
 };
 
-}  // namespace softarm::daemon
+}  // namespace softarm::apps

@@ -7,7 +7,7 @@
 #include <cstdlib>
 #include <cstring>
 
-namespace softarm::daemon {
+namespace softarm::apps {
 namespace {
 
 // A positive decimal integer from the environment, or 0.
@@ -68,4 +68,4 @@ bool SdNotifier::notify(const char* state) {
   return true;
 }
 
-}  // namespace softarm::daemon
+}  // namespace softarm::apps
