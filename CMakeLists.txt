@@ -143,6 +143,12 @@ if(SOFTARM_BUILD_BENCHMARKS)
   add_executable(softarm_bench ${SOFTARM_BENCH_SOURCES})
   target_link_libraries(softarm_bench PRIVATE softarm_plant softarm_core benchmark::benchmark)
   target_compile_definitions(softarm_bench PRIVATE SOFTARM_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+  # The valve bridge's benchmark server (libmodbus' server API; softarm bench --valves).
+  if(SOFTARM_BUILD_APPS)
+    add_executable(softarm-modbus-bench-server ${CMAKE_CURRENT_SOURCE_DIR}/cpp/bench/valves/modbus_bench_server.cpp)
+    target_link_libraries(softarm-modbus-bench-server PRIVATE PkgConfig::MODBUS)
+    set_target_properties(softarm-modbus-bench-server PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+  endif()
 endif()
 
 # ---- Python module (pip install . drives this through scikit-build-core) ----

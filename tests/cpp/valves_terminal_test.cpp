@@ -148,9 +148,9 @@ void playVtem(ModbusTestServer& server, int slots, int start_reads, bool never_r
 }
 
 TEST(ValvesTerminal, FestoVtemStartUpAcknowledgesThenStartsTheAppAndWaitsForRunning) {
-  Fixture f("  profile: festo_vtem\n", 3);  // 3 valves: 2 slots, the last half used
+  Fixture f("  profile: festo_vtem\n", 4);  // 4 valves: 2 slots
   playVtem(f.server, 2, 2);
-  const uint16_t vent[3] = {500, 500, 500};
+  const uint16_t vent[4] = {500, 500, 500, 501};
   LinkResult result;
   f.terminal->beginStart(nowNs());
   Step step = Step::kPending;
@@ -168,7 +168,7 @@ TEST(ValvesTerminal, FestoVtemStartUpAcknowledgesThenStartsTheAppAndWaitsForRunn
   EXPECT_EQ(r[1].count, 6);
   // 3: app 3 | control 3 << 6 = 195 with the vent setpoints.
   EXPECT_EQ(r[2].function, 16);
-  EXPECT_EQ(r[2].values, (std::vector<uint16_t>{195, 500, 500, 195, 500, 0}));
+  EXPECT_EQ(r[2].values, (std::vector<uint16_t>{195, 500, 500, 195, 500, 501}));
   // then reads until running, and nothing else.
   for (size_t i = 3; i < r.size(); ++i) EXPECT_EQ(r[i].function, 4);
   EXPECT_EQ(r.size(), 3u + 3u);  // running at the third read after the start
@@ -178,19 +178,22 @@ TEST(ValvesTerminal, FestoVtemStartUpAcknowledgesThenStartsTheAppAndWaitsForRunn
   f.server.setInput(45393, 111);
   f.server.setInput(45394, 222);
   f.server.setInput(45396, 333);
-  const uint16_t words[3] = {10, 20, 30};
+  f.server.setInput(45397, 444);
+  const uint16_t words[4] = {10, 20, 30, 40};
   ASSERT_EQ(f.terminal->write(words), LinkResult::kOk);
   ReadBack back;
   ASSERT_EQ(f.terminal->read(back), LinkResult::kOk);
-  EXPECT_EQ(f.server.requests()[0].values, (std::vector<uint16_t>{195, 10, 20, 195, 30, 0}));
+  EXPECT_EQ(f.server.requests()[0].values, (std::vector<uint16_t>{195, 10, 20, 195, 30, 40}));
   EXPECT_EQ(back.actual[0], 111);
   EXPECT_EQ(back.actual[1], 222);
   EXPECT_EQ(back.actual[2], 333);
+  EXPECT_EQ(back.actual[3], 444);
+  EXPECT_EQ(back.diagnostics[3], 195);  // the slot's status word
   EXPECT_EQ(back.status_word, 195);
 
   // Shut-down: setpoints 0 with 195 for exhaust_time (0.5 s), then 61.
   f.server.clearRequests();
-  const uint16_t zero[3] = {0, 0, 0};
+  const uint16_t zero[4] = {0, 0, 0, 0};
   const int64_t t0 = nowNs();
   f.terminal->beginStop(t0);
   step = Step::kPending;

@@ -4,8 +4,8 @@ Independent of libmodbus (the bridge's side) and of the project's emulator: it
 parses the MBAP header and FC3 / FC4 / FC6 / FC16 by hand, answers from two
 register tables, and records every request as it arrived (monotonic receipt
 time, function code, address, count, written values). Faults on demand:
-answer with an exception code, answer late, close the connection and refuse
-new ones. ``on_request(server, request)`` runs after each request, under the
+answer with an exception code, answer late, go away (connections closed, the
+port closed) and come back on the same port. ``on_request(server, request)`` runs after each request, under the
 lock, to play a terminal (e.g. the VTEM state machine).
 
 Bind it after entering the test's network namespace (its socket lives there).
@@ -40,22 +40,24 @@ class ReferenceModbusServer:
         self.delay = 0.0
         self.refusing = False
         self.on_request: Optional[Callable[["ReferenceModbusServer", Request], None]] = None
+        self._clients: List[socket.socket] = []
+        self._stop = False
+        self.port = port
+        self._listen()
+
+    def _listen(self) -> None:
         self._listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
         self._listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        self._listener.bind(("127.0.0.1", port))
+        self._listener.bind(("127.0.0.1", self.port))
         self._listener.listen(4)
         self._listener.settimeout(0.05)
         self.port = self._listener.getsockname()[1]
-        self._clients: List[socket.socket] = []
-        self._stop = False
-        self._thread = threading.Thread(target=self._accept, daemon=True)
+        self._thread = threading.Thread(target=self._accept, args=(self._listener,), daemon=True)
         self._thread.start()
 
     # ---- faults ----
-    def drop(self, refuse: bool = True) -> None:
-        """Closes every connection; refuses new ones while `refuse` (until restore())."""
+    def _close_clients(self) -> None:
         with self.lock:
-            self.refusing = refuse
             for c in self._clients:
                 try:
                     c.shutdown(socket.SHUT_RDWR)
@@ -64,15 +66,24 @@ class ReferenceModbusServer:
                 c.close()
             self._clients.clear()
 
+    def drop(self) -> None:
+        """The server goes away: every connection closed, the port closed (connects are
+        refused) until restore() listens on the same port again."""
+        self.refusing = True
+        self._thread.join(timeout=2)
+        self._listener.close()
+        self._close_clients()
+
     def restore(self) -> None:
-        with self.lock:
-            self.refusing = False
+        self.refusing = False
+        self._listen()
 
     def close(self) -> None:
         self._stop = True
-        self.drop()
+        self.refusing = True
         self._thread.join(timeout=2)
         self._listener.close()
+        self._close_clients()
 
     # ---- views ----
     def snapshot(self) -> List[Request]:
@@ -83,17 +94,14 @@ class ReferenceModbusServer:
         return [r for r in self.snapshot() if r.function in (6, 16)]
 
     # ---- serving ----
-    def _accept(self) -> None:
-        while not self._stop:
+    def _accept(self, listener: socket.socket) -> None:
+        while not (self._stop or self.refusing):
             try:
-                conn, _ = self._listener.accept()
+                conn, _ = listener.accept()
             except socket.timeout:
                 continue
             except OSError:
                 return
-            if self.refusing:
-                conn.close()
-                continue
             with self.lock:
                 self._clients.append(conn)
             threading.Thread(target=self._serve, args=(conn,), daemon=True).start()

@@ -133,6 +133,7 @@ class Rig:
             last = self.send(pressures, seq)
             seq += 1
             self.bus.handle(1.0 / rate)
+        self.sent = seq
         return last
 
     def last(self) -> valve_state_t:
@@ -286,7 +287,7 @@ def test_lost_connection_keeps_lcm_served_and_reconnects(rig_factory):
     rig = rig_factory(**{"safety.command_timeout": 5.0})
     assert rig.wait(rig.running), rig.describe()
     rig.stream([70.0] * N, 0.2)
-    rig.server.drop(refuse=True)
+    rig.server.drop()
     assert rig.wait(lambda: rig.last().connection == S.CONNECTION_RECONNECTING, 5.0), rig.describe()
     n0, received0 = len(rig.states), counters(rig.last())["commands_received"]
     rig.stream([75.0] * N, 0.5)
@@ -294,7 +295,8 @@ def test_lost_connection_keeps_lcm_served_and_reconnects(rig_factory):
     assert len(during) >= 20, len(during)  # ~50 at 100 Hz: published every cycle while down
     assert all(s.connection == S.CONNECTION_RECONNECTING for s in during)
     assert all(all(math.isnan(a) for a in s.actual) for s in during)
-    assert counters(rig.last())["commands_received"] - received0 >= 30
+    rig.bus.handle(0.1)  # the states of the cycles that took the last commands
+    assert counters(rig.last())["commands_received"] - received0 == rig.sent
     assert counters(rig.last())["disconnects"] == 1
     rig.server.restore()
     assert rig.wait(rig.running, 5.0), rig.describe()
@@ -370,6 +372,7 @@ def test_cycle_does_not_allocate(rig_factory):
     rig.stream([80.0, math.nan, 1.0, 2.0], 0.2)
     rig.bus.publish(ESTOP, estop(estop_t.ACTION_RESET))
     rig.stream([80.0] * (N + 1), 0.2)
+    rig.stream([70.0] * N, 0.2)
     rig.bus.handle(0.2)  # and a command timeout
     c = counters(rig.last())
     assert c["cycles"] > 50 and c["rejected_size"] > 0 and c["command_timeouts"] >= 1, c

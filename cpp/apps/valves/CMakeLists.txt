@@ -1,6 +1,7 @@
 # softarm-valves: the valve-terminal bridge (SPEC 11, docs/VALVES.md): the
 # softarm_valves library (config, profiles, limits, gate, loop) and the thin app.
-pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus)
+# GLOBAL: the tests and the bench server link it too.
+pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET GLOBAL libmodbus)
 
 file(GLOB SOFTARM_VALVES_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(REMOVE_ITEM SOFTARM_VALVES_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)

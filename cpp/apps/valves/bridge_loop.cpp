@@ -221,13 +221,12 @@ void BridgeLoop::shutdown() {
   }
   publish(Source::kVentStartup);
   if (!running) return;  // no terminal to take a shut-down sequence
-  // Exhaust (0 kPa) and the profile's end, one step per cycle.
+  // Exhaust (0 kPa) and the profile's end, one step per cycle from the next.
   int64_t deadline = monotonicNs() + period_ns_;
+  sleepUntil(deadline, nullptr);
   terminal_->beginStop(monotonicNs());
   limits_.applySafe(0.0, setpoints_.data(), limited_.data());
   for (;;) {
-    sleepUntil(deadline, nullptr);
-    deadline += period_ns_;
     bool hit_limit = false;
     bus_.drain(1000, &hit_limit);
     LinkResult r = LinkResult::kOk;
@@ -236,6 +235,8 @@ void BridgeLoop::shutdown() {
     publish(Source::kExhaust);
     watchdog(monotonicNs());
     if (step != Step::kPending) break;
+    deadline += period_ns_;
+    sleepUntil(deadline, nullptr);
   }
 }
 

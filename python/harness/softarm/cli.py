@@ -21,6 +21,9 @@ def main(argv: list[str] | None = None) -> int:
                        help="instead, the daemon section (softarm.bench.daemon): 60 s (--quick: 10 s) at "
                             "1 kHz in wall mode against the plant")
     bench.add_argument("--duration", type=float, default=None, help="--daemon: seconds of the run")
+    bench.add_argument("--valves", action="store_true",
+                       help="instead, the valve bridge section (softarm.bench.valves): softarm-valves "
+                            "against the libmodbus bench server, latency and highest cycle rate")
     identify = sub.add_parser("identify", help="identify k, d, alpha per segment from a pulse-train "
                                                "log and write a robot config (or --excite: write one)")
     identify_command.add_arguments(identify)
@@ -34,6 +37,10 @@ def main(argv: list[str] | None = None) -> int:
             from softarm.bench import daemon as bench_daemon
 
             return bench_daemon.run_from_args(args)
+        if args.valves:
+            from softarm.bench import valves as bench_valves
+
+            return bench_valves.run_from_args(args)
         status = bench_report.run_from_args(args)
         if status == 0 and args.filter is None:
             from softarm.bench import core_sections
