@@ -211,18 +211,24 @@ TEST(ValvesTerminal, FestoVtemStartUpAcknowledgesThenStartsTheAppAndWaitsForRunn
   EXPECT_GE(static_cast<double>(ended - t0) * 1e-9, 0.5);
 }
 
+// Steps a start-up every 5 ms until it is not pending (or 10 s).
+Step runStart(Terminal& terminal, const uint16_t* vent, LinkResult* result) {
+  terminal.beginStart(nowNs());
+  Step step = Step::kPending;
+  const auto t0 = std::chrono::steady_clock::now();
+  while (step == Step::kPending && std::chrono::steady_clock::now() - t0 < 10s) {
+    step = terminal.stepStart(nowNs(), vent, result);
+    std::this_thread::sleep_for(5ms);
+  }
+  return step;
+}
+
 TEST(ValvesTerminal, FestoVtemStartTimeoutNamesTheSlotAndItsStatusWord) {
   Fixture f("  profile: festo_vtem\n  festo_vtem:\n    start_timeout: 0.2\n", 4);
   playVtem(f.server, 2, 0, /*never_run=*/true);
   const uint16_t vent[4] = {500, 500, 500, 500};
   LinkResult result;
-  f.terminal->beginStart(nowNs());
-  Step step = Step::kPending;
-  const auto t0 = std::chrono::steady_clock::now();
-  while (step == Step::kPending && std::chrono::steady_clock::now() - t0 < 10s) {
-    step = f.terminal->stepStart(nowNs(), vent, &result);
-    std::this_thread::sleep_for(5ms);
-  }
+  const Step step = runStart(*f.terminal, vent, &result);
   ASSERT_EQ(step, Step::kFailed);
   EXPECT_EQ(result, LinkResult::kOk);  // the terminal answered; it just never ran
   const std::string error = f.terminal->error();
@@ -236,13 +242,7 @@ TEST(ValvesTerminal, FestoVtemAcknowledgeTimeout) {
   // No state machine: the status word stays 0.
   const uint16_t vent[2] = {500, 500};
   LinkResult result;
-  f.terminal->beginStart(nowNs());
-  Step step = Step::kPending;
-  const auto t0 = std::chrono::steady_clock::now();
-  while (step == Step::kPending && std::chrono::steady_clock::now() - t0 < 10s) {
-    step = f.terminal->stepStart(nowNs(), vent, &result);
-    std::this_thread::sleep_for(5ms);
-  }
+  const Step step = runStart(*f.terminal, vent, &result);
   ASSERT_EQ(step, Step::kFailed);
   EXPECT_NE(std::string(f.terminal->error()).find("acknowledge"), std::string::npos) << f.terminal->error();
   for (const Request& r : f.server.requests()) EXPECT_NE(r.values.empty() ? 0 : r.values[0], 195);

@@ -1,35 +1,21 @@
 #include "config_printer.hpp"
 
 #include <Eigen/Core>
-#include <charconv>
 #include <sstream>
+
+#include "common/yaml_text.hpp"
 
 namespace softarm::daemon {
 namespace {
 
-// Shortest text that reads back as the same double (std::to_chars): the output
-// round-trips exactly and shows 0.1 as 0.1.
-std::string number(double x) {
-  char buf[64];
-  const auto r = std::to_chars(buf, buf + sizeof buf, x);
-  return std::string(buf, r.ptr);
-}
+std::string number(double x) { return apps::yamlNumber(x); }
 
 template <class Vector>
 std::string list(const Vector& v) {
-  std::string s = "[";
-  for (Eigen::Index i = 0; i < v.size(); ++i) s += (i ? ", " : "") + number(v[i]);
-  return s + "]";
+  return apps::yamlList(v);
 }
 
-std::string quoted(const std::string& text) {
-  std::string s = "\"";
-  for (const char ch : text) {
-    if (ch == '"' || ch == '\\') s += '\\';
-    s += ch;
-  }
-  return s + "\"";
-}
+std::string quoted(const std::string& text) { return apps::yamlQuoted(text); }
 
 void writeSurface(std::ostringstream& out, const NamedSurface& s) {
   out << "  - ";

@@ -12,15 +12,17 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "command_line.hpp"
+#include "common/exit_message.hpp"
+#include "common/lcm_bus.hpp"
+#include "common/sd_notify.hpp"
 #include "common/signals.hpp"
 #include "config_printer.hpp"
 #include "control_loop.hpp"
 #include "daemon_config.hpp"
-#include "common/lcm_bus.hpp"
 #include "realtime_setup.hpp"
-#include "common/sd_notify.hpp"
 #include "softarm/config_error.hpp"
 
 namespace {
@@ -29,13 +31,8 @@ volatile std::sig_atomic_t g_stop = 0;
 
 void onSignal(int) { g_stop = 1; }
 
-// Exactly one line on stderr, whatever the message holds.
 int fail(int code, std::string message) {
-  for (char& ch : message) {
-    if (ch == '\n' || ch == '\r') ch = ' ';
-  }
-  std::fprintf(stderr, "softarm-controller: %s\n", message.c_str());
-  return code;
+  return softarm::apps::failWithLine("softarm-controller", code, std::move(message));
 }
 
 }  // namespace

@@ -15,8 +15,10 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 
 #include "bridge_loop.hpp"
+#include "common/exit_message.hpp"
 #include "common/lcm_bus.hpp"
 #include "common/sd_notify.hpp"
 #include "softarm/config_error.hpp"
@@ -28,13 +30,8 @@ volatile std::sig_atomic_t g_stop = 0;
 
 void onSignal(int) { g_stop = 1; }
 
-// Exactly one line on stderr, whatever the message holds.
 int fail(int code, std::string message) {
-  for (char& ch : message) {
-    if (ch == '\n' || ch == '\r') ch = ' ';
-  }
-  std::fprintf(stderr, "softarm-valves: %s\n", message.c_str());
-  return code;
+  return softarm::apps::failWithLine("softarm-valves", code, std::move(message));
 }
 
 }  // namespace

@@ -1,10 +1,10 @@
 #include "valves_config.hpp"
 
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 #include <sstream>
 
+#include "common/yaml_text.hpp"
 #include "yaml_reader.hpp"
 
 namespace softarm::valves {
@@ -249,26 +249,9 @@ ValvesConfig loadValvesConfig(const std::string& path) {
 
 namespace {
 
-std::string number(double x) {
-  char buf[64];
-  const auto r = std::to_chars(buf, buf + sizeof buf, x);
-  return std::string(buf, r.ptr);
-}
-
-std::string list(const std::vector<double>& v) {
-  std::string s = "[";
-  for (size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + number(v[i]);
-  return s + "]";
-}
-
-std::string quoted(const std::string& text) {
-  std::string s = "\"";
-  for (const char ch : text) {
-    if (ch == '"' || ch == '\\') s += '\\';
-    s += ch;
-  }
-  return s + "\"";
-}
+using apps::yamlList;
+using apps::yamlNumber;
+using apps::yamlQuoted;
 
 }  // namespace
 
@@ -277,14 +260,14 @@ std::string effectiveConfigYaml(const ValvesConfig& c) {
   std::ostringstream out;
   out << "# softarm-valves effective configuration (--print-config) of " << c.source << "\n"
       << "terminal:\n"
-      << "  host: " << quoted(t.host) << "\n"
+      << "  host: " << yamlQuoted(t.host) << "\n"
       << "  port: " << t.port << "\n"
       << "  unit_id: " << t.unit_id << "\n"
       << "  profile: " << toString(t.profile) << "\n"
-      << "  rate: " << number(t.rate) << "\n"
-      << "  response_timeout: " << number(t.response_timeout) << "\n"
-      << "  scale: " << number(t.scale) << "\n"
-      << "  offset: " << number(t.offset) << "\n"
+      << "  rate: " << yamlNumber(t.rate) << "\n"
+      << "  response_timeout: " << yamlNumber(t.response_timeout) << "\n"
+      << "  scale: " << yamlNumber(t.scale) << "\n"
+      << "  offset: " << yamlNumber(t.offset) << "\n"
       << "  " << toString(t.profile) << ":\n";
   switch (t.profile) {
     case Profile::kFestoCpx: {
@@ -301,9 +284,9 @@ std::string effectiveConfigYaml(const ValvesConfig& c) {
           << "\n    write_function: " << p.write_function << "\n    read_function: " << p.read_function
           << "\n    app_id: " << p.app_id << "\n    app_start_control: " << p.app_start_control
           << "\n    acknowledge_mode: " << p.acknowledge_mode << "\n    end_mode: " << p.end_mode
-          << "\n    running_state: " << p.running_state << "\n    start_timeout: " << number(p.start_timeout)
-          << "\n    acknowledge_timeout: " << number(p.acknowledge_timeout)
-          << "\n    exhaust_time: " << number(p.exhaust_time) << "\n";
+          << "\n    running_state: " << p.running_state << "\n    start_timeout: " << yamlNumber(p.start_timeout)
+          << "\n    acknowledge_timeout: " << yamlNumber(p.acknowledge_timeout)
+          << "\n    exhaust_time: " << yamlNumber(p.exhaust_time) << "\n";
       break;
     }
     case Profile::kGeneric: {
@@ -315,21 +298,21 @@ std::string effectiveConfigYaml(const ValvesConfig& c) {
       break;
     }
   }
-  out << "    range: " << list({t.range[0], t.range[1]}) << "\n"
+  out << "    range: " << yamlList(t.range) << "\n"
       << "chambers:\n  valves: [";
   for (size_t j = 0; j < c.valves.size(); ++j) out << (j ? ", " : "") << c.valves[j];
   out << "]\n"
       << "limits:\n"
-      << "  max_pressure: " << list(c.limits.max_pressure) << "\n"
-      << "  slew_rate: " << list(c.limits.slew_rate) << "\n"
-      << "  vent_pressure: " << number(c.limits.vent_pressure) << "\n"
+      << "  max_pressure: " << yamlList(c.limits.max_pressure) << "\n"
+      << "  slew_rate: " << yamlList(c.limits.slew_rate) << "\n"
+      << "  vent_pressure: " << yamlNumber(c.limits.vent_pressure) << "\n"
       << "safety:\n"
-      << "  command_timeout: " << number(c.safety.command_timeout) << "\n"
-      << "  reconnect_initial: " << number(c.safety.reconnect_initial) << "\n"
-      << "  reconnect_max: " << number(c.safety.reconnect_max) << "\n"
+      << "  command_timeout: " << yamlNumber(c.safety.command_timeout) << "\n"
+      << "  reconnect_initial: " << yamlNumber(c.safety.reconnect_initial) << "\n"
+      << "  reconnect_max: " << yamlNumber(c.safety.reconnect_max) << "\n"
       << "lcm:\n"
-      << "  url: " << quoted(c.lcm.url) << "\n"
-      << "  channel_prefix: " << quoted(c.lcm.channel_prefix) << "\n";
+      << "  url: " << yamlQuoted(c.lcm.url) << "\n"
+      << "  channel_prefix: " << yamlQuoted(c.lcm.channel_prefix) << "\n";
   return out.str();
 }
 
