@@ -378,3 +378,35 @@ def test_cycle_does_not_allocate(rig_factory):
     c = counters(rig.last())
     assert c["cycles"] > 50 and c["rejected_size"] > 0 and c["command_timeouts"] >= 1, c
     assert c["heap_allocations"] == 0, c
+
+
+# ---- sd_notify ------------------------------------------------------------------------------
+def test_sd_notify_ready_watchdog_stopping(rig_factory, tmp_path):
+    import socket as socket_module
+
+    path = str(tmp_path / "notify.sock")
+    sock = socket_module.socket(socket_module.AF_UNIX, socket_module.SOCK_DGRAM)
+    sock.bind(path)
+    sock.settimeout(0.1)
+    rig = rig_factory(env={"NOTIFY_SOCKET": path, "WATCHDOG_USEC": "200000"})
+    seen: List[str] = []
+
+    def receive_until(text: str, timeout: float) -> bool:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            try:
+                seen.extend(sock.recv(4096).decode().split("\n"))
+            except socket_module.timeout:
+                pass
+            if text in seen:
+                return True
+        return False
+
+    assert receive_until("READY=1", 10.0), seen
+    assert receive_until("WATCHDOG=1", 5.0), seen
+    seen.clear()
+    assert receive_until("WATCHDOG=1", 5.0), "the cycle keeps pinging"
+    rig.procs.signal("valves", signal.SIGTERM)
+    assert receive_until("STOPPING=1", 10.0), seen
+    assert rig.procs.wait("valves", 10.0) == 0, rig.describe()
+    sock.close()
