@@ -118,7 +118,7 @@ def test_print_config_prints_every_key_the_loaders_know(config_dir):
     or --print-config would silently drop a setting."""
     sources = [REPO_ROOT / "cpp" / "src" / name for name in (
         "controller_config.cpp", "impedance_config.cpp", "mocap_estimator_config.cpp",
-        "actuation_config.cpp", "robot_config.cpp")] + [REPO_ROOT / "cpp/apps/controller/daemon_config.cpp"]
+        "actuation_config.cpp", "robot_config.cpp")] + [REPO_ROOT / "cpp/apps/common/lcm_config.cpp"]
     known = set()
     for path in sources:
         for group in re.findall(r"rejectUnknownKeys\(\s*\{([^}]*)\}", path.read_text()):

@@ -345,6 +345,8 @@ def test_vtem_start_up_order_and_sigterm_shut_down_sequence(rig_factory):
     rig.procs.signal("valves", signal.SIGTERM)
     assert rig.procs.wait("valves", 10.0) == 0, rig.describe()
     tail = [w for w in server.writes() if w.t > t_term]
+    if tail[0].values == (195, 900, 900, 195, 900, 900):
+        tail = tail[1:]  # the cycle the signal interrupted finishes its write first
     assert tail[0].values == (195, 500, 500, 195, 500, 500), tail[:3]  # vent
     exhaust = [w for w in tail[1:-1]]
     assert exhaust and all(w.values == (195, 0, 0, 195, 0, 0) for w in exhaust), tail
