@@ -209,9 +209,11 @@ def measure_latency(build: Path, workdir: Path, rate: float, commands: int, send
         for k in range(commands):
             m = valve_command_t()
             m.utime, m.seq, m.mode = int(time.time() * 1e6), k, valve_command_t.MODE_CONTROL
-            # Pressures no other command has (0.1 kPa steps): the words identify the command.
-            m.pressures = [10.0 + 0.1 * ((k * 7 + j) % 1000) for j in range(CHAMBERS)]
+            # Pressures no other command has (0.1 kPa steps, k in chambers 0 and 1): the
+            # words identify the command.
+            m.pressures = [10.0 + 0.1 * (k % 1000), 10.0 + 0.1 * (k // 1000)] + [50.0] * (CHAMBERS - 2)
             m.num_chambers, m.mocap_utime = CHAMBERS, 0
+            assert _words_of(m.pressures) not in sent
             sent[_words_of(m.pressures)] = k
             run.lcm.publish("SOFTARM_VALVE_CMD", m.encode())
             run.handle(1.0 / send_rate)
