@@ -355,6 +355,28 @@ def test_vtem_start_up_order_and_sigterm_shut_down_sequence(rig_factory):
     assert tail[-1].t - exhaust[0].t >= 0.2 - 0.002
 
 
+def test_vtem_restart_runs_the_start_up_again_and_resumes(rig_factory):
+    server = ReferenceModbusServer()
+    server.on_request = play_vtem(slots=2)
+    rig = rig_factory(server=server, profile="festo_vtem", **{"safety.command_timeout": 5.0})
+    assert rig.wait(rig.running), rig.describe()
+    rig.stream([90.0] * N, 0.2)
+    server.drop()
+    for s in range(2):
+        server.inputs[45392 + 3 * s] = 0  # the restarted terminal: no app running
+    assert rig.wait(lambda: rig.last().connection == S.CONNECTION_RECONNECTING, 5.0), rig.describe()
+    t_back = time.monotonic()
+    server.restore()
+    assert rig.wait(rig.running, 5.0), rig.describe()
+    after = [w.values for w in server.writes() if w.t > t_back]
+    assert after[0] == (62, 0, 0, 62, 0, 0), after[:3]           # acknowledge first
+    assert after[1] == (195, 500, 500, 195, 500, 500), after[:3]  # app start with the vent
+    t = time.monotonic()
+    rig.stream([90.0] * N, 0.2)
+    assert (195, 900, 900, 195, 900, 900) in {w.values for w in server.writes() if w.t > t}
+    assert counters(rig.last())["reconnects"] == 1 and counters(rig.last())["disconnects"] == 1
+
+
 def test_vtem_that_never_acknowledges_exits_1_naming_the_slot(rig_factory):
     rig = rig_factory(profile="festo_vtem", **{"terminal.festo_vtem": {"acknowledge_timeout": 0.2}})
     assert rig.procs.wait("valves", 10.0) == 1, rig.describe()
