@@ -415,14 +415,13 @@ TEST(ControllerTime, ContactAndTaskStampsAreJudgedTheSameWay) {
 }
 
 TEST(ControllerConfig, MaxClockSkewMustBeBelowHalfTheMocapTimeout) {
-  const std::string dir = ::testing::TempDir();
   std::string text = readFile(kConfig);
   const std::string key = "max_clock_skew: 0.01";
   ASSERT_NE(text.find(key), std::string::npos);
   text.replace(text.find(key), key.size(), "max_clock_skew: 0.03");
   const std::string robot = std::string(kConfig).substr(0, std::string(kConfig).rfind('/')) + "/robot.yaml";
   text.replace(text.find("robot_file: robot.yaml"), 22, "robot_file: " + robot);
-  const std::string path = dir + "/skew.yaml";
+  const std::string path = softarm::testing::uniqueTempPath("skew.yaml");
   std::ofstream(path) << text;
   EXPECT_EQ(softarm::testing::configErrorKey([&] { softarm::loadControllerConfig(path); }),
             "controller.safety.max_clock_skew");

@@ -105,7 +105,7 @@ std::string errorKeyOf(const std::string& valves_section) {
   const auto at = s.find("\n  valves:");
   EXPECT_NE(at, std::string::npos);
   s = s.substr(0, at + 1) + valves_section;
-  const std::string path = ::testing::TempDir() + "/valves.yaml";
+  const std::string path = softarm::testing::uniqueTempPath("valves.yaml");
   std::ofstream(path) << s;
   return softarm::testing::configErrorKey([&] { softarm::loadControllerConfig(path); });
 }

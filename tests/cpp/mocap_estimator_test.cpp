@@ -747,7 +747,7 @@ TEST(MocapEstimatorConfig, YamlErrorsNameTheKey) {
 }
 
 TEST(MocapEstimatorConfig, LoadsTheSectionFromAFile) {
-  const std::string path = ::testing::TempDir() + "estimator_config.yaml";
+  const std::string path = softarm::testing::uniqueTempPath("estimator_config.yaml");
   std::ofstream(path) << "robot:\n  segments: 2\ncontroller:\n  rate: 1000\n  estimator:\n"
                          "    body_ids: [-1, 3, 4]\n    plane: yz\n";
   const EstimatorConfig c = softarm::loadEstimatorConfig(path, 2);

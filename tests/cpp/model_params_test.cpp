@@ -74,7 +74,7 @@ TEST(ModelParameters, RejectsEachBadParameterByName) {
 }
 
 std::string writeTemp(const std::string& name, const std::string& text) {
-  const std::string path = ::testing::TempDir() + name;
+  const std::string path = softarm::testing::uniqueTempPath(name);
   std::ofstream(path) << text;
   return path;
 }

@@ -5,11 +5,22 @@
 #include <random>
 #include <string>
 
+#include <gtest/gtest.h>
+#include <unistd.h>
+
 #include "softarm/config_error.hpp"
 #include "softarm/kinematics.hpp"
 #include "softarm/model.hpp"
 
 namespace softarm::testing {
+
+// A temporary file path of this test alone: ctest runs tests as parallel
+// processes, and a fixed name in TempDir() is read by one while another writes it.
+inline std::string uniqueTempPath(const std::string& name) {
+  const ::testing::TestInfo* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  std::string test = info ? std::string(info->test_suite_name()) + "." + info->name() : "none";
+  return ::testing::TempDir() + "/softarm_" + std::to_string(::getpid()) + "_" + test + "_" + name;
+}
 
 inline ModelParameters randomParameters(int n, std::mt19937& rng, bool with_gravity = true,
                                         bool with_inertia = true) {

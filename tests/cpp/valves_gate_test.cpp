@@ -12,13 +12,15 @@
 #include "softarm/estop_t.hpp"
 #include "softarm/valve_command_t.hpp"
 
+#include "test_util.hpp"
+
 namespace softarm::valves {
 namespace {
 
 constexpr int64_t kMs = 1000000;
 
 ValvesConfig config() {
-  const std::string path = ::testing::TempDir() + "valves_gate_test.yaml";
+  const std::string path = softarm::testing::uniqueTempPath("valves_gate_test.yaml");
   std::ofstream(path) << "terminal:\n  host: 127.0.0.1\nchambers:\n  valves: [0, 1]\n"
                          "limits:\n  max_pressure: [150, 90]\n  slew_rate: 100\n  vent_pressure: 50\n"
                          "safety:\n  command_timeout: 0.1\n";

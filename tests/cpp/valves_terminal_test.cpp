@@ -19,6 +19,8 @@
 #include "valve_limits.hpp"
 #include "valves_config.hpp"
 
+#include "test_util.hpp"
+
 namespace softarm::valves {
 namespace {
 
@@ -32,7 +34,7 @@ int64_t nowNs() {
 }
 
 ValvesConfig loadText(const std::string& text) {
-  const std::string path = ::testing::TempDir() + "valves_test.yaml";
+  const std::string path = softarm::testing::uniqueTempPath("valves_test.yaml");
   std::ofstream(path) << text;
   return loadValvesConfig(path);
 }
