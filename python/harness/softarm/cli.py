@@ -7,6 +7,7 @@ import sys
 
 from softarm import harness_cli
 from softarm.bench import report as bench_report
+from softarm.client import cli as client_cli
 from softarm.identify import command as identify_command
 
 
@@ -14,6 +15,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="softarm", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     harness_cli.add_subcommands(sub)  # demo, run, plot, spy
+    client_cli.add_subcommands(sub)  # task, status
     bench = sub.add_parser("bench", help="benchmark the model terms against the numpy reference, "
                                          "write docs/BENCHMARKS.md and print the table")
     bench_report.add_arguments(bench)
@@ -27,6 +29,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.command in harness_cli.COMMANDS:
         return harness_cli.run(args)
+    if args.command in client_cli.COMMANDS:
+        return client_cli.run(args)
     if args.command == "identify":
         return identify_command.run_from_args(args)
     if args.command == "bench":

@@ -13,9 +13,11 @@ For each run of a scenario (softarm.scenario), in a directory of its own:
    tick, round(t / period), whatever this process's speed; the recorder is
    softarm-recorder, which acknowledges every clock it has written, and the
    plant waits for that (--recorder), so the bus log is complete. Wall clock:
-   the tasks go out on SOFTARM_TASK at their times (stamped with the realtime
-   clock), not before the controller reports a fresh estimate; the recorder is
-   lcm-logger. State transitions are reported as they happen;
+   the tasks go out on SOFTARM_TASK at their times through softarm.client
+   (stamped with the realtime clock, re-sent with the same id if lost; a task
+   the daemon refuses is reported with its reason), not before the controller
+   reports a fresh estimate; the recorder is lcm-logger. State transitions are
+   reported as they happen;
 4. when the plant has run its duration: the recorder catches up, the daemon is
    stopped (SIGTERM: safe command, exit 0), then the recorder (SIGINT). On any
    failure, timeout or Ctrl-C every process is stopped the same way
@@ -51,7 +53,7 @@ from softarm.analysis import Analysis, analyze, write_json
 from softarm.logs import STATE_NAMES
 from softarm.netns import network
 from softarm.processes import ProcessId, Supervisor, wait_for_file
-from softarm.runconfig import PreparedRun, prepare_run
+from softarm.runconfig import PreparedRun, describe, prepare_run
 from softarm.scenario import Scenario, load_scenario
 
 __all__ = ["Harness", "HarnessError", "RunResult", "ScenarioResult", "run_scenario"]
@@ -292,18 +294,27 @@ class Harness:
         with network(self.network_mode, self.host_url) as net:
             say(f"network: {net.description}")
             monitor: Optional[_Monitor] = None
+            sender = None
             with Supervisor(p.directory, self.grace, on_start=self.started.append) as sup:
                 self.last_supervisor = sup
                 try:
                     monitor = _Monitor(_with_receive_buffer(net.url), p.scenario.clock)
-                    sim_end = self._supervise(p, binaries, log_path, net.url, sup, monitor, say)
+                    if p.scenario.clock == "wall":
+                        # Wall clock: tasks go out through softarm.client (stamped on the
+                        # daemon's clock, confirmed by id, re-sent if lost); sim: in the lockstep.
+                        from softarm.client import Client
+
+                        sender = Client(_with_receive_buffer(net.url), timeout=10.0)
+                    sim_end = self._supervise(p, binaries, log_path, net.url, sup, monitor, say, sender)
                     return net.description, sim_end
                 finally:
+                    if sender is not None:
+                        sender.close()
                     if monitor is not None:
                         monitor.close()
 
     def _supervise(self, p: PreparedRun, binaries, log_path: Path, url: str, sup: Supervisor,
-                   monitor: _Monitor, say) -> float:
+                   monitor: _Monitor, say, sender=None) -> float:
         """Runs the processes of one run to the plant's end; returns the simulated seconds."""
         scenario, run = p.scenario, p.run
         sim = scenario.clock == "sim"
@@ -365,6 +376,7 @@ class Harness:
         say(f"started {recorder.name}, softarm-controller and softarm-plant ({scenario.clock} clock, "
             f"{scenario.duration:g} s, seed {run.seed})")
         pending = [] if sim else list(p.messages)
+        posted: List[tuple] = []  # wall: (PlannedTask, softarm.client PendingTask) not yet answered
         labels = {t.message.id: t.label for t in p.messages}
         next_progress = self.progress_every
         wall0 = time.monotonic()
@@ -385,10 +397,15 @@ class Harness:
             while (pending and now is not None and now >= pending[0].at
                    and (estimate_ok or not _needs_estimate(pending[0]))):
                 task = pending.pop(0)
-                task.message.utime = int(time.time() * 1e6)  # on the daemon's (realtime) clock
-                monitor.publish("SOFTARM_TASK", task.message)
+                posted.append((task, _post(sender, task, p)))  # stamped on the daemon's (realtime) clock
                 if task.label:
                     say(f"t = {now:6.2f} s  task {task.label}")
+            for task, post in [x for x in posted if x[1].done]:
+                if post.error is not None:
+                    say(f"t = {now:6.2f} s  task {task.label or describe(task.message)} ({task.key}) refused "
+                        f"by the daemon: {post.error.reason}")
+                sender.forget(post)
+            posted = [x for x in posted if not x[1].done]
             if now is not None and now >= next_progress and self.progress_every > 0:
                 say(f"t = {now:6.2f} s  ({time.monotonic() - wall0:.1f} s wall)")
                 next_progress += self.progress_every
@@ -423,6 +440,17 @@ class Harness:
             raise failed("the recorder failed", recorder)
         say(f"done: {scenario.duration:g} s simulated in {wall:.1f} s wall")
         return scenario.duration if sim else sim_end
+
+
+def _post(sender, task, p: PreparedRun):
+    """A wall-clock run's task, sent with its own id through the client (HarnessError if
+    no daemon reports)."""
+    from softarm.client import NoDaemon
+
+    try:
+        return sender.post(task.message, task_id=task.message.id)
+    except NoDaemon as e:
+        raise HarnessError(f"{p.scenario.name}/{p.run.name}: task {task.key}: {e}") from None
 
 
 def write_task_schedule(path: Path, tasks: Sequence[Any]) -> Path:
