@@ -163,7 +163,7 @@ def test_a_second_task_in_the_same_state_is_confirmed_by_its_id(ready, client):
 
 # ---- bad tasks: the daemon's words, before anything is sent ------------------------------
 def _bad_messages():
-    sampled = dict(reference=T.REFERENCE_SAMPLED, num_segments=N)
+    sampled = dict(reference=T.REFERENCE_SAMPLED, num_segments=N, q_constant=[0.0] * N)
     return {
         "beyond curvature_limit": task(T.MODE_CURVATURE, q_constant=[4.0] * N),
         "wrong number of segments": task(T.MODE_CURVATURE, q_constant=[0.1] * 3),
@@ -244,6 +244,7 @@ def test_wait_for_times_out_with_the_last_status(ready, client):
 
 # ---- FAULT (last: it stops the plant) -----------------------------------------------------
 def test_fault_refuses_tasks_until_reset_with_fresh_mocap(arm, ready, client):
+    client.curvature(constant=0.0)  # a closed loop: it needs mocap (IDLE does not)
     arm.stop_plant()  # mocap stops: FAULT after mocap_timeout; recovery: reset
     s = client.wait_for("FAULT", timeout=10.0)
     assert "mocap" in s.fault_reason

@@ -225,7 +225,7 @@ class Client:
         end = time.monotonic() + timeout
         pending = self.post(message, task_id, timeout)
         try:
-            return pending.result(max(end - time.monotonic(), 0.0))
+            return pending.result(max(end - time.monotonic(), 0.0), stated=timeout)
         finally:
             self.forget(pending)
 
@@ -235,10 +235,15 @@ class Client:
         within the timeout (a task is stamped on the daemon's clock)."""
         before = self.latest or self._next_status(0, self.timeout if timeout is None else timeout)
         message.id = fresh_task_id() if task_id is None else task_id
+        message.encode()  # a malformed message fails here, in the caller's thread
         pending = PendingTask(self, message, before.handled("task"))
         with self._cond:
             self._pending.append(pending)
-        self._publish_task(message, before)
+        try:
+            self._publish_task(message, before)
+        except BaseException:
+            self.forget(pending)
+            raise
         pending.sent_at = time.monotonic()
         return pending
 
@@ -302,10 +307,12 @@ class PendingTask:
         self.status, self.error = status, error
         self._event.set()
 
-    def result(self, timeout: Optional[float] = None) -> Status:
-        """The confirming Status; TaskRefused with the daemon's reason; Timeout with the last status."""
+    def result(self, timeout: Optional[float] = None, stated: Optional[float] = None) -> Status:
+        """The confirming Status; TaskRefused with the daemon's reason; Timeout with the last
+        status. stated: the timeout the message names (default `timeout`)."""
         timeout = self.client.timeout if timeout is None else timeout
         if not self._event.wait(timeout):
+            timeout = timeout if stated is None else stated
             last = self.client.latest
             ids = "" if last is None else f"; taken id {last.task_taken_id}, refused id {last.task_refused_id}"
             raise Timeout(f"task {self.id} not confirmed within {timeout:g} s (the last status: "

@@ -102,7 +102,7 @@ class Status:
         if self.fault_reason:
             text += f", fault: {self.fault_reason}"
         return (text + f", q = {np.round(self.q, 3).tolist()} rad, x = {np.round(self.x, 4).tolist()} m, "
-                f"mocap age {self.mocap_age:.3g} s")
+                f"mocap age {self.mocap_age * 1e3:.1f} ms")
 
 
 class RateMeter:

@@ -117,6 +117,7 @@ class TaskBuilder:
                 raise TaskRejected(f"curvature samples: values must be one row per time, got shape "
                                    f"{values.shape} for {times.size} times")
             t.reference, t.num_segments = T.REFERENCE_SAMPLED, int(values.shape[1])
+            t.q_constant = [0.0] * t.num_segments  # shares num_segments on the wire; unused
             t.num_samples, t.sample_times, t.sample_values = times.size, times.tolist(), values.tolist()
         return self.check(t)
 
