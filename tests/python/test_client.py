@@ -242,6 +242,28 @@ def test_wait_for_times_out_with_the_last_status(ready, client):
     assert "not ARRIVED within 0.5 s" in str(timed_out.value)
 
 
+# ---- a sim-clock daemon: tasks stamped on its simulated clock ------------------------------
+def test_a_sim_clock_daemon_takes_tasks_stamped_on_its_clock(arm):
+    from daemon_support import CONTROLLER_CONFIG, PLANT_CONFIG, controller_binary, plant_binary
+
+    url = "udpm://239.255.76.67:7693?ttl=0"  # beside the module's wall-clock arm
+    arm.procs.start("sim_daemon", [controller_binary(), "--config", CONTROLLER_CONFIG, "--clock", "sim",
+                                   "--lcm-url", url])
+    arm.procs.start("sim_plant", [plant_binary(), "--config", PLANT_CONFIG, "--clock", "sim", "--lcm-url", url,
+                                  "--expect-segments", str(N)])
+    try:
+        with Client(url, timeout=10.0) as sim:
+            first = sim.wait_for(lambda s: s.sim_clock and s.utime > 200_000)
+            # Simulated time, nowhere near the realtime clock a wall daemon is stamped with.
+            assert first.utime < 1e12
+            assert sim.hold().state == "HOLDING"
+            assert sim.curvature(constant=-0.05).state == "TRACKING"
+            assert sim.status().channels["task"].rejected == 0
+    finally:
+        arm.procs.stop("sim_plant")
+        arm.procs.stop("sim_daemon")
+
+
 # ---- FAULT (last: it stops the plant) -----------------------------------------------------
 def test_fault_refuses_tasks_until_reset_with_fresh_mocap(arm, ready, client):
     client.curvature(constant=0.0)  # a closed loop: it needs mocap (IDLE does not)

@@ -10,6 +10,7 @@ id and waits for SOFTARM_STATUS to confirm that id. Exit codes:
   2  rejected before sending (the in-process Controller's reason, one line),
      a bad argument, an unreadable --config or --file
   3  no confirmation within --timeout (the last status), or no daemon at all
+  130 interrupted (Ctrl-C) while waiting
 
 softarm status prints the daemon's state once (exit 0; 3 when no daemon
 reports within --timeout); --watch refreshes it in place about twice a second
@@ -112,6 +113,8 @@ def run(args: argparse.Namespace) -> int:
         return _fail(3, str(e))
     except (FileNotFoundError, ValueError) as e:  # a config, a sample file, an argument
         return _fail(2, str(e))
+    except KeyboardInterrupt:
+        return _fail(130, "interrupted (a task already sent may still be taken: see softarm status)")
 
 
 def _message(args: argparse.Namespace, builder):

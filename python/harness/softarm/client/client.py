@@ -75,7 +75,10 @@ class Client:
         self.task_channel = task_channel or channel_prefix + "TASK"
         self._config = None if isinstance(config, TaskBuilder) else config
         self._builder: Optional[TaskBuilder] = config if isinstance(config, TaskBuilder) else None
-        self._lcm = lcm.LCM(url)
+        try:
+            self._lcm = lcm.LCM(url)
+        except (RuntimeError, OSError, ValueError) as e:
+            raise ValueError(f"cannot open the LCM URL {url!r}: {e}") from None
         self._lock = threading.RLock()       # the LCM object: handle() and publish() (also from handlers)
         self._cond = threading.Condition()   # the statuses
         self._latest: Optional[Status] = None
