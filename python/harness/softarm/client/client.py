@@ -33,6 +33,7 @@ import random
 import select
 import threading
 import time
+import warnings
 from pathlib import Path
 from typing import Callable, Iterable, List, Optional, Sequence, Union
 
@@ -129,11 +130,16 @@ class Client:
             self._latest = status
             self._count += 1
             listeners = list(self._listeners)
-        self._track(status)
-        with self._cond:
-            self._cond.notify_all()
+        try:
+            self._track(status)
+        finally:
+            with self._cond:
+                self._cond.notify_all()
         for listener in listeners:
-            listener(status)
+            try:
+                listener(status)
+            except Exception as e:  # noqa: BLE001 (a caller's bug must not stop the LCM thread)
+                warnings.warn(f"softarm.client: a status listener raised {type(e).__name__}: {e}")
 
     # -- statuses --------------------------------------------------------------------------
     @property
