@@ -97,7 +97,7 @@ class ScenarioResult:
 class _Monitor:
     """The harness's own LCM side: the run's clock, the daemon's status, the task channel."""
 
-    def __init__(self, url: str, clock: str):
+    def __init__(self, url: str, clock: str, valves: bool = False):
         import lcm
 
         from softarm.controller_status_t import controller_status_t
@@ -114,6 +114,8 @@ class _Monitor:
         self.transitions: Dict[tuple, Any] = {}
         self.new_transitions: List[Any] = []
         self.wall_start: Optional[float] = None
+        self.valve_state = None  # the bridge's last SOFTARM_VALVE_STATE (runs through the valve chain)
+        self.valve_states = 0
 
         def on_status(_channel, data):
             s = controller_status_t.decode(data)
@@ -132,9 +134,17 @@ class _Monitor:
                 self._last_seq = c.seq
                 self.clock_tasks.extend(c.tasks)
 
+        def on_valve_state(_channel, data):
+            from softarm.valve_state_t import valve_state_t
+
+            self.valve_state = valve_state_t.decode(data)
+            self.valve_states += 1
+
         self._subs = [self.lcm.subscribe("SOFTARM_STATUS", on_status)]
         if clock == "sim":
             self._subs.append(self.lcm.subscribe("SOFTARM_SIM_CLOCK", on_clock))
+        if valves:
+            self._subs.append(self.lcm.subscribe("SOFTARM_VALVE_STATE", on_valve_state))
 
     def now(self) -> Optional[float]:
         """The run's time [s]: the sim clock, or wall seconds since the plant started."""
@@ -207,38 +217,13 @@ class Harness:
             "recorder": paths.binary("softarm-recorder"),
             "logger": paths.system_program("lcm-logger", "liblcm-bin"),
         }
+        if any(p.valves is not None for p in prepared):
+            binaries["valves"] = paths.binary("softarm-valves")
         result = ScenarioResult(scenario, directory, {})
         for p in prepared:
             result.runs[p.run.name] = self.run_prepared(p, binaries)
-        self._conclude(result, prepared)
+        conclude(result, prepared, self.plots)
         return result
-
-    def _conclude(self, result: ScenarioResult, prepared: List[PreparedRun]) -> None:
-        scenario = result.scenario
-        runs = {k: r.metrics for k, r in result.runs.items()}
-        epsilon = prepared[0].contact.epsilon if prepared else None
-        names = set(runs)
-        acceptance = dict(scenario.acceptance)
-        if "E_reduction" in acceptance and not {acceptance["E_reduction"]["baseline"],
-                                                acceptance["E_reduction"]["improved"]} <= names:
-            del acceptance["E_reduction"]  # a partial run (only=...) cannot compare
-        result.checks = M.check_acceptance(scenario.experiment, acceptance, runs,
-                                           epsilon if scenario.experiment == "surface" else None)
-        if self.plots and scenario.experiment == "curvature" and len(result.runs) > 1:
-            from softarm.plots import plot_curvature
-
-            result.plots.append(plot_curvature(
-                {k: (r.analysis.log, r.metrics) for k, r in result.runs.items()},
-                result.directory / "comparison.png"))
-        write_json(result.directory / "metrics.json", {
-            "scenario": scenario.name,
-            "scenario_file": str(scenario.path),
-            "experiment": scenario.experiment,
-            "runs": runs,
-            "checks": result.checks,
-            "passed": result.passed,
-        })
-        (result.directory / "table.txt").write_text(result.table() + "\n\n" + M.format_checks(result.checks) + "\n")
 
     # -- one run ------------------------------------------------------------------------------
     def run_prepared(self, p: PreparedRun, binaries: Dict[str, Path]) -> RunResult:
@@ -268,7 +253,10 @@ class Harness:
                      + f" (wall clock: it is outside any lockstep); the metrics use the plant's own log "
                      f"({_plant_log(log_path).name})")
         analysis.metrics.update({"network": description, "wall_seconds": wall, "sim_seconds": sim_end,
-                                 "clock": p.scenario.clock, "seed": p.run.seed})
+                                 "clock": p.scenario.clock, "seed": p.run.seed,
+                                 "valves": p.run.valves or "direct"})
+        if p.valves is not None:
+            analysis.metrics["valve_bridge_counters"] = p.valve_counters
         write_json(p.directory / "metrics.json", analysis.metrics)
         result.analysis = analysis
         return result
@@ -298,7 +286,7 @@ class Harness:
             with Supervisor(p.directory, self.grace, on_start=self.started.append) as sup:
                 self.last_supervisor = sup
                 try:
-                    monitor = _Monitor(_with_receive_buffer(net.url), p.scenario.clock)
+                    monitor = _Monitor(_with_receive_buffer(net.url), p.scenario.clock, p.valves is not None)
                     if p.scenario.clock == "wall":
                         # Wall clock: tasks go out through softarm.client (stamped on the
                         # daemon's clock, confirmed by id, re-sent if lost); sim: in the lockstep.
@@ -354,6 +342,9 @@ class Harness:
             if not recorder.realtime:
                 say("warning: lcm-logger runs without real-time priority (SCHED_FIFO not permitted): the "
                     "log may miss messages (metrics.json counts missing plant states)")
+        chain = None
+        if p.valves is not None:
+            chain = self._start_valve_chain(p, binaries, url, sup, monitor, failed, say)
         # Wall clock: the loop and the plant keep their deadlines on a busy
         # machine under SCHED_FIFO (where permitted; the sim lockstep needs none).
         controller = sup.start("softarm-controller", [binaries["controller"], "--config", p.controller_config,
@@ -373,8 +364,8 @@ class Harness:
         monitor.wall_start = time.monotonic()
         if not sim:
             monitor.utime0 = int(time.time() * 1e6)
-        say(f"started {recorder.name}, softarm-controller and softarm-plant ({scenario.clock} clock, "
-            f"{scenario.duration:g} s, seed {run.seed})")
+        say(f"started {recorder.name}, softarm-controller{' (watching the valve bridge)' if chain else ''} and "
+            f"softarm-plant ({scenario.clock} clock, {scenario.duration:g} s, seed {run.seed})")
         pending = [] if sim else list(p.messages)
         posted: List[tuple] = []  # wall: (PlannedTask, softarm.client PendingTask) not yet answered
         labels = {t.message.id: t.label for t in p.messages}
@@ -411,7 +402,7 @@ class Harness:
                 next_progress += self.progress_every
             if not plant.running():
                 break
-            for child in (controller, recorder):
+            for child in (controller, recorder, *(chain or ())):
                 if not child.running():
                     raise failed("stopped during the run", child)
             if time.monotonic() > deadline:
@@ -431,6 +422,8 @@ class Harness:
         # The recorder writes asynchronously: let it write the last messages.
         _wait_settled(log_path, 0.15, 3.0)
         rc_controller = sup.stop("softarm-controller")
+        if chain:
+            self._stop_valve_chain(p, chain, sup, monitor, failed, say)
         _wait_settled(log_path, 0.1, 2.0)
         rc_recorder = sup.stop(recorder.name)
         if rc_controller != 0:
@@ -440,6 +433,91 @@ class Harness:
             raise failed("the recorder failed", recorder)
         say(f"done: {scenario.duration:g} s simulated in {wall:.1f} s wall")
         return scenario.duration if sim else sim_end
+
+
+    # -- the valve-terminal chain (softarm.chains.valve_terminal) -------------------------------
+    def _start_valve_chain(self, p: PreparedRun, binaries, url: str, sup: Supervisor, monitor: _Monitor,
+                           failed, say) -> tuple:
+        """The emulator, then the bridge; returns both once the bridge exchanges cyclically."""
+        from softarm.chains import valve_terminal as chain
+        from softarm.valve_state_t import valve_state_t as VS
+
+        port = chain.free_port()
+        chain.write_config(p.valves, p.directory, port)
+        emulator = sup.start("valve-emulator", chain.emulator_argv(p.valves, port, url), fifo_priority=12)
+        if not chain.wait_listening(port, 20.0, emulator.running):
+            raise failed(f"the valve-terminal emulator did not listen on 127.0.0.1:{port}", emulator)
+        bridge = sup.start("softarm-valves", [binaries["valves"], "--config", p.valves.config_path,
+                                              "--lcm-url", url], fifo_priority=18)
+        end = time.monotonic() + 15.0
+        while monitor.valve_state is None or monitor.valve_state.connection != VS.CONNECTION_RUNNING:
+            monitor.pump(0.05)
+            interrupt.check()
+            if not bridge.running():
+                raise failed("the valve bridge did not start", bridge)
+            if time.monotonic() > end:
+                raise failed("the valve bridge reported no cyclic exchange (SOFTARM_VALVE_STATE, connection "
+                             "RUNNING) within 15 s", bridge)
+        say(f"valves: softarm-valves ({p.valves.profile}) drives the emulated terminal on 127.0.0.1:{port}; "
+            f"the plant takes the terminal's pressures (valve lag {p.valves.time_constant:g} s, once)")
+        return emulator, bridge
+
+    def _stop_valve_chain(self, p: PreparedRun, chain: tuple, sup: Supervisor, monitor: _Monitor,
+                          failed, say) -> None:
+        """The bridge first (SIGTERM: vent, the profile's shut-down sequence, exit 0), then the terminal."""
+        emulator, bridge = chain
+        monitor.pump(0.05)
+        last = monitor.valve_state
+        rc_bridge = sup.stop("softarm-valves")
+        rc_emulator = sup.stop("valve-emulator")
+        if rc_bridge != 0:
+            raise failed(f"softarm-valves exited with {rc_bridge} on SIGTERM", bridge)
+        if rc_emulator != 0:
+            raise failed(f"the valve-terminal emulator exited with {rc_emulator} on SIGTERM", emulator)
+        if last is not None:
+            counters = dict(zip(last.counter_names, last.counter_values))
+            p.valve_counters = counters
+            shown = ", ".join(f"{k} {v}" for k, v in counters.items() if v)
+            say(f"valves: {monitor.valve_states} states from the bridge; its counters: {shown or 'all zero'}")
+
+
+def conclude(result: ScenarioResult, prepared: List[PreparedRun], plots: bool = True,
+             extra: Optional[Dict[str, Any]] = None) -> None:
+    """The scenario's acceptance over the runs it ran (a comparison needs both
+    of its runs), the comparison plot, metrics.json and table.txt."""
+    scenario = result.scenario
+    runs = {k: r.metrics for k, r in result.runs.items()}
+    epsilon = prepared[0].contact.epsilon if prepared else None
+    names = set(runs)
+    acceptance = dict(scenario.acceptance)
+    if "E_reduction" in acceptance and not {acceptance["E_reduction"]["baseline"],
+                                            acceptance["E_reduction"]["improved"]} <= names:
+        del acceptance["E_reduction"]  # a partial run (only=...) cannot compare
+    if "E_within" in acceptance:
+        within = acceptance["E_within"]
+        compared = [r for r in within["runs"] if r in names]
+        if within["reference"] not in names or not compared:
+            del acceptance["E_within"]
+        else:
+            acceptance["E_within"] = {**within, "runs": compared}
+    result.checks = M.check_acceptance(scenario.experiment, acceptance, runs,
+                                       epsilon if scenario.experiment == "surface" else None)
+    if plots and scenario.experiment == "curvature" and len(result.runs) > 1:
+        from softarm.plots import plot_curvature
+
+        result.plots.append(plot_curvature(
+            {k: (r.analysis.log, r.metrics) for k, r in result.runs.items()},
+            result.directory / "comparison.png"))
+    write_json(result.directory / "metrics.json", {
+        "scenario": scenario.name,
+        "scenario_file": str(scenario.path),
+        "experiment": scenario.experiment,
+        **(extra or {}),
+        "runs": runs,
+        "checks": result.checks,
+        "passed": result.passed,
+    })
+    (result.directory / "table.txt").write_text(result.table() + "\n\n" + M.format_checks(result.checks) + "\n")
 
 
 def _post(sender, task, p: PreparedRun):
