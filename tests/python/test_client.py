@@ -279,3 +279,26 @@ def test_fault_refuses_tasks_until_reset_with_fresh_mocap(arm, ready, client):
     assert client.status().state == "FAULT"  # recovery: reset — fresh mocap alone does not leave it
     assert client.reset_fault().state == "IDLE"
     assert client.hold().state == "HOLDING"
+
+
+def test_a_scenarios_sampled_curvature_task_encodes_like_the_clients(tmp_path):
+    """runconfig's sampled task carries q_constant (it shares num_segments on the wire), as the
+    client's does: both encode, and the daemon's conversion (ported by TaskBuilder) takes them."""
+    from harness_support import scenario_copy
+    from softarm.runconfig import prepare_run
+    from softarm.scenario import load_scenario
+
+    def edit(doc):
+        doc["runs"] = [{"name": "sampled", "tasks": [{"at": 0.2, "mode": "curvature", "reference": "sampled",
+                                                      "times": [0.0, 1.0], "values": [[0.0] * N, [0.1] * N],
+                                                      "use_integral": True}]}]
+        doc.pop("acceptance", None)
+
+    scenario = load_scenario(scenario_copy(tmp_path, "curvature_tracking", edit, "sampled"))
+    prepared = prepare_run(scenario, scenario.runs[0], tmp_path / "run")
+    message = prepared.messages[0].message
+    assert message.reference == T.REFERENCE_SAMPLED
+    message.encode()
+    ours = TaskBuilder().curvature(samples=([0.0, 1.0], [[0.0] * N, [0.1] * N]))
+    assert TaskBuilder().reason(message) is None
+    assert type(ours).decode(ours.encode()).sample_values == type(message).decode(message.encode()).sample_values

@@ -247,6 +247,7 @@ def task_message(spec: TaskSpec, prepared: PreparedRun, source: str):
                     raise ScenarioError(f"{source}: {spec.key}.values[{i}]: has {len(row)} entries, "
                                         f"the arm has {n} segments")
             t.reference, t.num_segments = T.REFERENCE_SAMPLED, n
+            t.q_constant = [0.0] * n  # shares num_segments on the wire (else the message cannot encode)
             t.num_samples, t.sample_times, t.sample_values = len(f["times"]), list(f["times"]), f["values"]
         return t
     if spec.mode == "impedance":
