@@ -7,6 +7,8 @@ import sys
 
 from softarm import harness_cli
 from softarm.bench import report as bench_report
+from softarm.client import cli as client_cli
+from softarm.commission import command as commission_command
 from softarm.emulators import command as emulate_command
 from softarm.identify import command as identify_command
 from softarm.operator import estop as estop_command
@@ -16,6 +18,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="softarm", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     harness_cli.add_subcommands(sub)  # demo, run, plot, spy
+    client_cli.add_subcommands(sub)  # task, status
     bench = sub.add_parser("bench", help="benchmark the model terms against the numpy reference, "
                                          "write docs/BENCHMARKS.md and print the table")
     bench_report.add_arguments(bench)
@@ -39,9 +42,15 @@ def main(argv: list[str] | None = None) -> int:
     zero = sub.add_parser("mocap-zero", help="with the arm held straight, write the softarm-mocap "
                                              "zero offsets that make every q read 0 (docs/MOCAP.md)")
     mocap_zero.add_arguments(zero)
+    commission = sub.add_parser("commission", help="pulse every chamber through the running daemon, check from "
+                                                   "mocap that the configured segment moves the configured "
+                                                   "way, write the commissioning record")
+    commission_command.add_arguments(commission)
     args = parser.parse_args(argv)
     if args.command in harness_cli.COMMANDS:
         return harness_cli.run(args)
+    if args.command in client_cli.COMMANDS:
+        return client_cli.run(args)
     if args.command == "identify":
         return identify_command.run_from_args(args)
     if args.command == "emulate-valves":
@@ -50,6 +59,8 @@ def main(argv: list[str] | None = None) -> int:
         return estop_command.run_from_args(args)
     if args.command == "mocap-zero":
         return mocap_zero.run_from_args(args)
+    if args.command == "commission":
+        return commission_command.run_from_args(args)
     if args.command == "bench":
         if args.daemon:
             from softarm.bench import daemon as bench_daemon
