@@ -30,6 +30,8 @@ def scenario_copy(tmp_path: Path, name: str, edit, suffix: str = "edited") -> Pa
     doc = yaml.safe_load((SCENARIOS / f"{name}.yaml").read_text())
     doc["controller"] = str(REPO / "config" / "controller.yaml")
     doc["plant"] = str(REPO / "config" / "plant.yaml")
+    if "valve_bridge" in doc:
+        doc["valve_bridge"] = str(REPO / "config" / "valves.yaml")
     edit(doc)
     path = tmp_path / f"{name}-{suffix}.yaml"
     path.write_text(yaml.safe_dump(doc, sort_keys=False))

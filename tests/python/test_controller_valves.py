@@ -61,6 +61,18 @@ def test_config_is_read(tmp_path):
     assert softarm.Controller(config(tmp_path, False)).valves["monitor"] is False
 
 
+def test_a_task_checker_does_not_watch_the_bridge(tmp_path):
+    """softarm.client and the harness check tasks with watch_valves=False: the
+    bridge's freshness is the running daemon's to judge, not the task's."""
+    q = softarm.CurvatureReference.constant(np.full(N, 0.1))
+    watching = softarm.Controller(config(tmp_path, True))
+    assert "no valve state" in watching.submit_curvature(0, q, True)
+    checker = softarm.Controller(config(tmp_path, True), watch_valves=False)
+    assert checker.valves["monitor"] is False
+    assert checker.submit_curvature(0, q, True) is None
+    assert "outside [p_min, p_max]" in checker.submit_pressure(0, np.full(2 * N, 400.0))
+
+
 def test_deviating_chamber_faults_with_its_reason(tmp_path):
     rig = Rig(config(tmp_path, True))
     rig.bridge = False

@@ -98,6 +98,13 @@ BAD = [
     ("curvature_tracking", _set(["acceptance", "E_reduction", "improved"], "with_integrall"),
      "acceptance.E_reduction.improved: must be one of without_integral, with_integral"),
     ("curvature_tracking", _set(["runs", 0, "tasks", 0, "colour"], "red"), "runs[0].tasks[0].colour: unknown key"),
+    ("valve_terminal", _set(["runs", 1, "valves"], "festo_vtm"),
+     "runs[1].valves: must be one of festo_cpx, festo_vtem, generic, got 'festo_vtm'"),
+    ("valve_terminal", _set(["clock"], "sim"), "runs[1].valves: the valve chain runs on the wall clock"),
+    ("valve_terminal", _del(["valve_bridge"]), "valve_bridge: is missing: run 'festo_cpx' drives the valves"),
+    ("valve_terminal", _set(["acceptance", "E_within", "runs"], ["direct"]),
+     "acceptance.E_within.runs[0]: must be a run other than the reference"),
+    ("valve_terminal", _set(["acceptance", "E_within", "fraction"], 0.0), "acceptance.E_within.fraction: must be in (0"),
 ]
 
 
@@ -126,10 +133,12 @@ def test_cli_run_of_a_bad_scenario_exits_2_naming_the_key(tmp_path):
 
 def test_shipped_scenarios_load():
     names = sorted(p.stem for p in SCENARIOS.glob("*.yaml"))
-    assert {"curvature_tracking", "surface_following", "identification_pulses"} <= set(names)
+    assert {"curvature_tracking", "surface_following", "identification_pulses", "valve_terminal"} <= set(names)
     for name in names:
         s = load_scenario(SCENARIOS / f"{name}.yaml")
-        assert s.clock == "sim" and s.runs
+        # The valve chain runs on the wall clock (the bridge and the terminal have no
+        # simulated time); every other shipped scenario is in the lockstep.
+        assert s.clock == ("wall" if name == "valve_terminal" else "sim") and s.runs
 
 
 # ---- no process left behind ----------------------------------------------------------------------------

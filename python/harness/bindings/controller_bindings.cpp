@@ -140,10 +140,15 @@ not change on rejection.
 ingest_valve_state(now, utime, setpoints (2n,), actual (2n,)) -> accepted
   a SOFTARM_VALVE_STATE of the valve bridge (controller.valves.monitor; NaN
   actual: not read back), judged at now, used by the next tick.)doc")
-      .def(py::init([](const std::string& path) {
-             return new PyController(loadControllerConfig(path));
+      // watch_valves=False: a task checker (softarm.client, the harness). Whether
+      // the valve bridge is fresh is the running daemon's to judge; this
+      // Controller never hears the bridge and would refuse every driving task.
+      .def(py::init([](const std::string& path, bool watch_valves) {
+             ControllerConfig config = loadControllerConfig(path);
+             if (!watch_valves) config.valves.monitor = false;
+             return new PyController(config);
            }),
-           py::arg("config"))
+           py::arg("config"), py::arg("watch_valves") = true)
       .def_property_readonly("n", [](const PyController& c) { return c.controller.model().n(); })
       .def_property_readonly("period", [](const PyController& c) { return c.controller.period(); })
       .def_property_readonly("state", [](const PyController& c) {

@@ -112,7 +112,8 @@ def prepare_run(scenario: Scenario, run: Run, directory: Path) -> PreparedRun:
     controller_path = directory / "controller.yaml"
     _dump(controller_path, controller_doc, origin.format(scenario.controller))
     try:
-        check = softarm.Controller(str(controller_path))
+        # A task checker: whether a valve bridge is fresh is the running daemon's to judge.
+        check = softarm.Controller(str(controller_path), watch_valves=False)
     except ValueError as e:  # softarm.ConfigError names the key
         raise ScenarioError(f"{source}: {run.key}: the controller config ({scenario.controller} with "
                             f"this run's overrides) is invalid: {e}") from None
@@ -130,10 +131,7 @@ def prepare_run(scenario: Scenario, run: Run, directory: Path) -> PreparedRun:
         _dump(controller_path, controller_doc, origin.format(scenario.controller)
               + "\ncontroller.valves.monitor: on (the run drives the valves through softarm-valves)")
         try:
-            # Loaded to check it; the tasks are checked against the config before
-            # the edit (`check`): a watching Controller refuses driving tasks until
-            # the bridge reports, a state of the run, not a property of the task.
-            softarm.Controller(str(controller_path))
+            check = softarm.Controller(str(controller_path), watch_valves=False)
         except ValueError as e:
             raise ScenarioError(f"{source}: {run.key}.valves: the controller config watching the valve "
                                 f"bridge is invalid: {e}") from None

@@ -65,7 +65,9 @@ class TaskBuilder:
         if not self.config.is_file():
             raise FileNotFoundError(f"{self.config}: no such controller config")
         try:
-            self._controller = softarm.Controller(str(self.config))  # the core's loader names the key
+            # The core's loader names the key. The bridge's freshness is the
+            # daemon's to judge at the time: not a property of the task.
+            self._controller = softarm.Controller(str(self.config), watch_valves=False)
         except ValueError as e:
             raise ValueError(f"{self.config}: {e}") from None
         self.n = self._controller.n
