@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import signal
 import sys
+import threading
 import time
 from datetime import datetime
 from pathlib import Path
@@ -18,113 +19,92 @@ from typing import Callable, List, Optional, Sequence
 from softarm import interrupt
 from softarm import paths
 from softarm.analysis import analyze, write_json
-from softarm.harness import HarnessError, RunResult, ScenarioResult, _Monitor, _with_receive_buffer, conclude
-from softarm.logs import STATE_NAMES, TASK_MODE_NAMES
+from softarm.harness import HarnessError, RunResult, ScenarioResult, _with_receive_buffer, conclude
 from softarm.processes import Supervisor, wait_for_file
-from softarm.runconfig import PreparedRun, blank_task, prepare_run
+from softarm.runconfig import PreparedRun, prepare_run
 from softarm.scenario import Scenario
 
 __all__ = ["HardwareRefused", "run_hardware"]
 
 PROBE_TIMEOUT = 3.0     # [s] for a daemon's first status
-CONFIRM_TIMEOUT = 1.0   # [s] for a task's id in the status before it is re-sent
-CONFIRM_TRIES = 3
+CONFIRM_TIMEOUT = 3.0   # [s] for a task's confirmation (the client re-sends a lost one)
 SILENCE_LIMIT = 1.0     # [s] without a status during a run: the daemon is gone
 
 
 class HardwareRefused(HarnessError):
-    """Nothing was sent to the arm: no daemon, another arm, not confirmed."""
-
-
-def _say_nothing(_line: str) -> None:
-    pass
+    """Nothing was sent to the arm: no daemon, another arm, not commissioned, not confirmed."""
 
 
 class _Arm:
-    """The daemon on the bus, as this run sees it: status, task sending with confirmation."""
+    """The daemon on the bus through softarm.client: tasks confirmed by id, state changes reported."""
 
-    def __init__(self, url: str, mocap_timeout: float):
+    def __init__(self, url: str, config: Path, mocap_timeout: float):
+        from softarm.client import Client
+
         self.url = url
-        self.monitor = _Monitor(_with_receive_buffer(url), "wall")
+        self.client = Client(_with_receive_buffer(url), config=config, timeout=CONFIRM_TIMEOUT)
         self.mocap_timeout = mocap_timeout
-        self.last_status_at: Optional[float] = None
-        self._id = (int(time.time() * 1000) % 2 ** 40) * 1000  # ids of this process: increasing, fresh
+        self._lock = threading.Lock()
+        self._changes: List[str] = []
+        self._last_state: Optional[str] = None
+        self.client.add_listener(self._on_status)
 
-    def pump(self, timeout: float) -> None:
-        before = self.monitor.statuses
-        self.monitor.pump(timeout)
-        if self.monitor.statuses != before:
-            self.last_status_at = time.monotonic()
+    def _on_status(self, status) -> None:  # on the client's LCM thread
+        with self._lock:
+            if self._last_state is not None and status.state != self._last_state:
+                self._changes.append(f"{self._last_state} -> {status.state}"
+                                     + (f" ({status.fault_reason})" if status.fault_reason else ""))
+            self._last_state = status.state
+
+    def changes(self) -> List[str]:
+        with self._lock:
+            out, self._changes = self._changes, []
+        return out
 
     @property
     def status(self):
-        return self.monitor.status
-
-    def wait_status(self, timeout: float):
-        end = time.monotonic() + timeout
-        while self.status is None and time.monotonic() < end:
-            self.pump(0.05)
-        return self.status
+        return self.client.latest
 
     def estimate_ok(self) -> bool:
         s = self.status
-        return s is not None and s.mocap_age < self.mocap_timeout and s.state != 4
+        return s is not None and s.mocap_age < self.mocap_timeout and s.state != "FAULT"
 
-    def send(self, message) -> int:
-        """Sends a task with a fresh id, stamped now on the daemon's (realtime) clock."""
-        self._id += 1
-        message.id = self._id
-        message.utime = int(time.time() * 1e6)
-        self.monitor.publish("SOFTARM_TASK", message)
-        return message.id
+    def silent_for(self) -> float:
+        s = self.status
+        return float("inf") if s is None else time.monotonic() - s.received
 
-    def confirm(self, message, label: str, interruptible: bool = True) -> None:
-        """Until the status names the task's id as taken; re-sent (same id) if unanswered.
-        interruptible=False: a Ctrl-C already seen does not cut it short (the IDLE after one)."""
-        for _ in range(CONFIRM_TRIES):
-            end = time.monotonic() + CONFIRM_TIMEOUT
-            while time.monotonic() < end:
-                self.pump(0.02)
-                if interruptible:
-                    interrupt.check()
-                s = self.status
-                if s is not None and s.task_refused_id == message.id:
-                    raise HarnessError(f"the daemon refused task {label}: {s.task_refused_reason}")
-                if s is not None and s.task_taken_id >= message.id:
-                    return
-            message.utime = int(time.time() * 1e6)
-            self.monitor.publish("SOFTARM_TASK", message)
-        raise HarnessError(f"the daemon did not confirm task {label} (id {message.id}) within "
-                           f"{CONFIRM_TRIES * CONFIRM_TIMEOUT:g} s; last status: {_status_line(self.status)}")
+    def send(self, message, label: str) -> None:
+        """Stamped now, a fresh id, confirmed (HarnessError with the daemon's reason if refused)."""
+        from softarm.client import TaskRefused, Timeout
+
+        try:
+            self.client.send(message)
+        except TaskRefused as e:
+            raise HarnessError(f"the daemon refused task {label}: {e.reason}") from None
+        except Timeout as e:
+            raise HarnessError(f"the daemon did not confirm task {label}: {e}") from None
 
     def idle(self, say: Callable[[str], None]) -> bool:
-        """IDLE, confirmed if the daemon answers within the tries (True), else sent anyway."""
-        from softarm.task_command_t import task_command_t as T
-
-        message = blank_task(T.MODE_IDLE)
-        self.send(message)
+        """IDLE, confirmed if the daemon answers (True); sent in any case."""
         try:
-            self.confirm(message, "IDLE", interruptible=False)
+            self.client.idle()
             say("sent IDLE: the daemon took it (p_bias on every chamber)")
             return True
-        except (HarnessError, KeyboardInterrupt) as e:
+        except Exception as e:  # noqa: BLE001 (whatever went wrong, it was sent)
             say(f"sent IDLE; not confirmed: {e}")
             return False
 
     def close(self) -> None:
-        self.monitor.close()
+        self.client.close()
 
 
 def _status_line(s) -> str:
-    if s is None:
-        return "none received"
-    return (f"state {STATE_NAMES.get(s.state, s.state)}, task {TASK_MODE_NAMES.get(s.task_mode, s.task_mode)}, "
-            f"mocap age {s.mocap_age:.3g} s" + (f", fault {s.fault_reason!r}" if s.fault_reason else ""))
+    return "none received" if s is None else s.line()
 
 
 def plan_lines(scenario: Scenario, prepared: Sequence[PreparedRun], status, url: str) -> List[str]:
     lines = [f"softarm run {scenario.name} --hardware: on the arm at {url}",
-             f"  the daemon: {status.num_segments} segments, {_status_line(status)}",
+             f"  the daemon: {status.n} segments, {_status_line(status)}",
              "  no plant and no daemon are started; the scenario's plant config and overrides are not used; "
              "tasks go out on SOFTARM_TASK at these times (wall clock), IDLE after each run:"]
     for p in prepared:
@@ -133,6 +113,22 @@ def plan_lines(scenario: Scenario, prepared: Sequence[PreparedRun], status, url:
             if t.label:
                 lines.append(f"    t = {t.at:6.2f} s  {t.label}")
     return lines
+
+
+def _refuse_uncommissioned(scenario: Scenario) -> None:
+    """A config that requires commissioning (a real arm's) runs only with its matching passing record."""
+    import yaml
+
+    import softarm
+    from softarm.commission.record import default_record_path
+
+    document = yaml.safe_load(Path(scenario.controller).read_text()) or {}
+    section = (document.get("controller") or {}).get("commissioning") or {}
+    if section.get("required"):
+        problem = softarm.commissioning_problem(str(default_record_path(scenario.controller)),
+                                                str(scenario.controller))
+        if problem:
+            raise HardwareRefused(f"{scenario.controller}: {problem}; nothing was sent")
 
 
 def _refuse_scenario(scenario: Scenario, prepared: Sequence[PreparedRun]) -> None:
@@ -155,20 +151,24 @@ def run_hardware(scenario: Scenario, url: str, yes: bool = False, directory: Opt
     prepared = [prepare_run(scenario, r, directory / r.name) for r in runs]  # tasks checked in-process
     _refuse_scenario(scenario, prepared)
     logger = paths.system_program("lcm-logger", "liblcm-bin")
-    arm = _Arm(url, min(p.mocap_timeout for p in prepared))
+    _refuse_uncommissioned(scenario)
+    arm = _Arm(url, scenario.controller, min(p.mocap_timeout for p in prepared))
     try:
-        status = arm.wait_status(probe_timeout)
-        if status is None:
+        from softarm.client import NoDaemon
+
+        try:
+            status = arm.client.status(timeout=probe_timeout)
+        except NoDaemon:
             raise HardwareRefused(f"no daemon reports on {url} (no SOFTARM_STATUS within {probe_timeout:g} s): "
                                   f"start softarm-controller (systemctl start softarm-controller) or check "
-                                  f"--lcm-url; nothing was sent")
+                                  f"--lcm-url; nothing was sent") from None
         if abs(status.utime * 1e-6 - time.time()) > 5.0:
             raise HardwareRefused(f"the daemon on {url} is not on the wall clock (its status time is "
                                   f"{status.utime * 1e-6 - time.time():+.1f} s from this host's): a simulated "
                                   f"run? nothing was sent")
         n = prepared[0].n
-        if status.num_segments != n:
-            raise HardwareRefused(f"the daemon on {url} runs a {status.num_segments}-segment arm, the scenario's "
+        if status.n != n:
+            raise HardwareRefused(f"the daemon on {url} runs a {status.n}-segment arm, the scenario's "
                                   f"controller config {scenario.controller} has {n}: nothing was sent")
         for line in plan_lines(scenario, prepared, status, url):
             progress(line)
@@ -205,22 +205,19 @@ def _run_one(p: PreparedRun, arm: _Arm, logger: str, progress, plots: bool) -> R
         say(f"recording to {log_path}; {len(pending)} task(s) over {duration:g} s")
         try:
             while True:
-                arm.pump(0.02)
+                time.sleep(0.01)
                 interrupt.check()
                 now = time.monotonic() - started
-                if arm.last_status_at is not None and time.monotonic() - arm.last_status_at > SILENCE_LIMIT:
+                if arm.silent_for() > SILENCE_LIMIT:
                     raise HarnessError(f"{label}: the daemon stopped reporting ({SILENCE_LIMIT:g} s without a "
                                        f"status) at t = {now:.2f} s")
                 while pending and now >= pending[0].at and (arm.estimate_ok() or not _needs_estimate(pending[0])):
                     task = pending.pop(0)
-                    arm.send(task.message)
-                    arm.confirm(task.message, task.label or task.key)
+                    arm.send(task.message, task.label or task.key)
                     if task.label:
                         say(f"t = {now:6.2f} s  task {task.label}: taken")
-                for tr in arm.monitor.new_transitions:
-                    say(f"{STATE_NAMES.get(tr.from_state, tr.from_state)} -> "
-                        f"{STATE_NAMES.get(tr.to_state, tr.to_state)} ({tr.reason})")
-                arm.monitor.new_transitions.clear()
+                for change in arm.changes():
+                    say(f"t = {now:6.2f} s  {change}")
                 if not recorder.running():
                     raise HarnessError(f"{label}: lcm-logger stopped:\n{recorder.stderr_tail(8)}")
                 if now >= duration:
