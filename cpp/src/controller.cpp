@@ -631,7 +631,11 @@ const ValveCommand& Controller::tick(int64_t now, const MocapFrame* mocap,
   ++status_.tick;
   if (mocap) ingestMocap(*mocap, now);
   if (contact) ingestContact(*contact, now);
-  estimator_.estimate(now);
+  // Predicted to now, but never further than mocap_timeout past the last
+  // frame: the constant-acceleration prediction diverges without frames (an
+  // IDLE arm's status would read q ~ 100 rad after 10 s without mocap). A
+  // closed loop is in FAULT by then; the estimate holds until frames return.
+  estimator_.estimate(std::min(now, estimator_.lastFrameUtime() + mocap_timeout_us_));
   // From the receipt, not the stamp: no stamp can make the age negative.
   const InputReport& mocap_report = report(Input::kMocap);
   mocap_age_us_ = mocap_report.seen ? now - mocap_report.last_receipt : INT64_MAX;

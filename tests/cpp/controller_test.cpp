@@ -459,3 +459,28 @@ TEST(ControllerTick, AllocatesNothingAfterStartUp) {
 }
 
 }  // namespace
+
+namespace {
+
+// Without frames the estimate is predicted no further than mocap_timeout past
+// the last one: a constant-acceleration extrapolation diverges (an IDLE arm's
+// status read ~100 rad after 10 s without mocap).
+TEST(ControllerEstimate, HeldAtTheMocapTimeoutWithoutFrames) {
+  const ControllerConfig c = softarm::loadControllerConfig(kConfig);
+  Loop loop(c);
+  ASSERT_EQ(loop.controller.submitTask(constantCurvature(5, 0.2, false), loop.now()), nullptr);
+  loop.run(300);  // bending: velocity and acceleration in the filters
+  ASSERT_EQ(loop.controller.submitTask(softarm::Task{}, loop.now()), nullptr);  // IDLE: no mocap needed
+  const int64_t last_frame = loop.now();
+  loop.run(1, 0, last_frame);  // no more frames from here on
+  const int64_t timeout = std::llround(c.safety.mocap_timeout * 1e6);
+  loop.run(static_cast<int>(2 * timeout / kPeriod), 0, last_frame);
+  const Eigen::VectorXd held = loop.controller.status().q;
+  loop.run(10000, 0, last_frame);  // ten more seconds without mocap
+  EXPECT_EQ(loop.controller.status().q, held);
+  EXPECT_TRUE(held.allFinite());
+  EXPECT_LT(held.cwiseAbs().maxCoeff(), 1.0);
+  EXPECT_EQ(loop.controller.state(), softarm::ControllerState::kIdle);
+}
+
+}  // namespace

@@ -145,8 +145,19 @@ def test_wall_clock_plant_killed_then_restarted(session):
     # The first tick at the timeout faults, the timeout measured from the
     # receipt of the last frame (the first tick whose command it is behind;
     # commands carry their tick's realtime).
-    receipt = min(c.utime for c in session.commands if c.mocap_utime == frame)
-    assert previous.utime - receipt < TIMEOUT_US <= fault.utime - receipt
+    first = min((c for c in session.commands if c.mocap_utime == frame), key=lambda c: c.seq)
+    if first.seq - 1 in by_seq:
+        earliest = latest = first.utime  # the receipt tick, exactly
+    else:
+        # This test's collector lost the command before (a loaded machine: the
+        # datagram overflowed its socket) — the receipt tick may be the lost one:
+        # it lies after the last command collected before `first`.
+        earliest = max(c.utime for c in session.commands if c.seq < first.seq) + 1
+        latest = first.utime
+    # Some receipt time in [earliest, latest] makes `previous` the last tick
+    # before the timeout and `fault` the first at it.
+    assert max(earliest, previous.utime - TIMEOUT_US + 1) <= min(latest, fault.utime - TIMEOUT_US), (
+        earliest, latest, previous.utime, fault.utime)
     assert fault.seq - previous.seq == 1
     assert list(fault.pressures) == [P_BIAS] * (2 * N)
     status = session.wait_status(lambda s: s.state == S.STATE_FAULT, 2.0, "FAULT in status")
