@@ -107,6 +107,18 @@ if(SOFTARM_BUILD_APPS)
   add_subdirectory(cpp/apps/valves)
 endif()
 
+# ---- install (not the Python wheel's): the LCM types, for other lab programs
+# to speak our messages; the Debian package (bash scripts/package.sh) ----
+if(SOFTARM_BUILD_APPS AND NOT SOFTARM_BUILD_PYTHON)
+  include(GNUInstallDirs)
+  install(FILES ${SOFTARM_LCM_CPP} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/softarm)
+  install(FILES ${SOFTARM_LCM_FILES} DESTINATION ${CMAKE_INSTALL_DATADIR}/softarm/lcmtypes)
+  if(SOFTARM_BUILD_LCM_JAVA)
+    install(FILES ${SOFTARM_LCM_JAR} DESTINATION ${CMAKE_INSTALL_DATADIR}/softarm)
+  endif()
+  include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/debian.cmake)  # says why CPack
+endif()
+
 # ---- tests ----
 if(SOFTARM_BUILD_TESTS)
   enable_testing()

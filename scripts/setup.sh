@@ -17,6 +17,7 @@ APT_PACKAGES=(
   liblcm-dev liblcm-bin liblcm-java libjchart2d-java libglib2.0-dev
   libsundials-dev default-jdk-headless libmodbus-dev
   iproute2 util-linux procps
+  debootstrap dpkg-dev
 )
 missing=()
 for p in "${APT_PACKAGES[@]}"; do

@@ -16,7 +16,6 @@ install(TARGETS softarm-controller RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 if(TARGET softarm-plant)
   install(TARGETS softarm-plant RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endif()
-install(FILES ${PROJECT_SOURCE_DIR}/config/controller.yaml ${PROJECT_SOURCE_DIR}/config/robot.yaml
-  ${PROJECT_SOURCE_DIR}/config/plant.yaml
-  DESTINATION ${SOFTARM_CONFIG_INSTALL_DIR})
+softarm_install_config(${PROJECT_SOURCE_DIR}/config/controller.yaml ${PROJECT_SOURCE_DIR}/config/robot.yaml
+  ${PROJECT_SOURCE_DIR}/config/plant.yaml)
 softarm_install_unit(softarm-controller.service)

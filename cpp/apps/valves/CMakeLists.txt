@@ -19,5 +19,5 @@ set_target_properties(softarm-valves PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJE
 
 # ---- install: binary, example config, systemd unit (as the controller's) ----
 install(TARGETS softarm-valves RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(FILES ${PROJECT_SOURCE_DIR}/config/valves.yaml DESTINATION ${SOFTARM_CONFIG_INSTALL_DIR})
+softarm_install_config(${PROJECT_SOURCE_DIR}/config/valves.yaml)
 softarm_install_unit(softarm-valves.service)
