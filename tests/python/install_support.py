@@ -50,17 +50,23 @@ def unit_settings(text: str) -> Dict[str, List[str]]:
     return out
 
 
-def exposure(root: Path, unit: str) -> Tuple[float, str, str]:
-    """(exposure, rating, full report) of `systemd-analyze security --offline=yes` on the root."""
-    done = subprocess.run([systemd_analyze(), "security", "--offline=yes", f"--root={root}",
-                           "--no-pager", unit], capture_output=True, text=True)
+def exposure(unit, root: Path = None) -> Tuple[float, str, str]:
+    """(exposure, rating, full report) of `systemd-analyze security --offline=yes`: a unit
+    by name in an install root, or a unit file with its directory's drop-ins."""
+    argv = [systemd_analyze(), "security", "--offline=yes", "--no-pager", str(unit)]
+    if root is not None:
+        argv.insert(3, f"--root={root}")
+    done = subprocess.run(argv, capture_output=True, text=True)
     report = done.stdout + done.stderr
     found = re.search(r"Overall exposure level for \S+: (\d+\.\d+) (\w+)", report)
     assert found, report
     return float(found.group(1)), found.group(2), report
 
 
-def verify(root: Path, unit: str) -> subprocess.CompletedProcess:
-    """`systemd-analyze verify` of the installed unit in the root (its ExecStart must exist there)."""
-    return subprocess.run([systemd_analyze(), "verify", f"--root={root}", "--man=no", "--no-pager",
-                           unit], capture_output=True, text=True)
+def verify(unit, root: Path = None) -> subprocess.CompletedProcess:
+    """`systemd-analyze verify` of a unit: by name in an install root holding systemd's own
+    units too, or a unit file (its directory's drop-ins included) against this machine's."""
+    argv = [systemd_analyze(), "verify", "--man=no", "--no-pager", str(unit)]
+    if root is not None:
+        argv.insert(2, f"--root={root}")
+    return subprocess.run(argv, capture_output=True, text=True)

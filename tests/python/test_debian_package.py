@@ -22,7 +22,7 @@ from pathlib import Path
 
 import pytest
 
-from install_support import EXPOSURE_TARGET, exposure, systemd_analyze
+from install_support import EXPOSURE_TARGET, exposure, verify
 from lcm_netns import REPO_ROOT, build_dir
 
 APT_ENV = {"DEBIAN_FRONTEND": "noninteractive", "PATH": "/usr/sbin:/usr/bin:/sbin:/bin",
@@ -146,9 +146,9 @@ def test_units_verify_in_the_root_with_systemd(deb, debian_root):
     # softarm-mocap is not in the .deb (the Python package's script): its unit
     # verifies once the entry point is installed; the C++ daemons' units here.
     for unit in ("softarm-controller.service", "softarm-valves.service"):
-        verified = run([systemd_analyze(), "verify", f"--root={root}", "--man=no", "--no-pager", unit])
+        verified = verify(unit, root=root)
         assert verified.returncode == 0 and not (verified.stdout + verified.stderr).strip(), verified
-        score, rating, report = exposure(root, unit)
+        score, rating, report = exposure(unit, root=root)
         assert score <= EXPOSURE_TARGET and rating == "OK", report
     sysusers = in_root(root, "systemd-sysusers", "--dry-run", "softarm.conf")
     assert sysusers.returncode == 0, sysusers  # the entry parses; the user exists already

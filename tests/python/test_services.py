@@ -12,7 +12,8 @@
   run as an unprivileged user, no-new-privs, an empty bounding set, with only
   the unit's LimitRTPRIO/LimitMEMLOCK (prlimit), it runs its loop under
   SCHED_FIFO at the unit's priority with its memory locked (/proc/PID/sched,
-  /proc/PID/status VmLck). The seccomp filter itself is not applied here (no
+  /proc/PID/status VmLck); skipped, naming why, where this process cannot raise
+  a hard rlimit to the unit's values (no CAP_SYS_RESOURCE). The seccomp filter itself is not applied here (no
   systemd as PID 1): the filter's resolved allow list is checked to contain the
   calls the real-time set-up makes.
 """
@@ -30,7 +31,6 @@ from pathlib import Path
 
 import pytest
 
-from daemon_support import Session
 from install_support import (EXPOSURE_TARGET, UNITS, cmake_install, exposure, systemd_analyze,
                              unit_settings, verify)
 from lcm_netns import REPO_ROOT, build_dir, netns  # noqa: F401 (fixture)
@@ -67,7 +67,7 @@ def installed_unit(prefix: Path, unit: str) -> Path:
 
 @pytest.mark.parametrize("unit", UNITS)
 def test_installed_unit_is_rated_ok(prefix, unit):
-    score, rating, report = exposure(prefix, installed_unit(prefix, unit))
+    score, rating, report = exposure(installed_unit(prefix, unit))
     assert score <= EXPOSURE_TARGET, report
     assert rating == "OK", report
     # The drop-in is what is rated: the unit alone names no user.
@@ -79,7 +79,7 @@ def test_installed_unit_is_rated_ok(prefix, unit):
 def test_unit_alone_without_the_drop_in_is_not(prefix, tmp_path):
     """Independent check that the rating above comes from the shared drop-in."""
     shutil.copy(installed_unit(prefix, "softarm-controller.service"), tmp_path)
-    score, _, report = exposure(prefix, tmp_path / "softarm-controller.service")
+    score, _, report = exposure(tmp_path / "softarm-controller.service")
     assert score > 5.0, report
 
 
@@ -89,7 +89,7 @@ def test_installed_unit_verifies_clean(prefix, unit):
     exec_start = unit_settings(path.read_text())["ExecStart"][0].split()[0]
     if not os.access(exec_start, os.X_OK):
         pytest.skip(f"{exec_start} is not installed (softarm-mocap: pip's entry point not found)")
-    done = verify(prefix, path)
+    done = verify(path)
     assert done.returncode == 0, done
     assert done.stdout.strip() == "" and done.stderr.strip() == "", done
 
@@ -184,12 +184,21 @@ def test_hardened_daemon_gets_fifo_and_locked_memory(prefix, netns, tmp_path):  
     priority = int(argv[argv.index("--rt-priority") + 1])
     rtprio, memlock = settings["LimitRTPRIO"][0], limit_bytes(settings["LimitMEMLOCK"][0])
     assert "--lock-memory" in argv
+    # systemd (as root, CAP_SYS_RESOURCE) raises the limits before exec; a test
+    # process without that capability cannot raise a hard limit (a container's
+    # hard RLIMIT_RTPRIO is often 0): then nothing here can stand in for systemd.
+    tried = subprocess.run([prlimit, f"--rtprio={rtprio}", f"--memlock={memlock}", "--", "true"],
+                           capture_output=True, text=True)
+    if tried.returncode != 0:
+        pytest.skip(f"cannot give a process the unit's LimitRTPRIO={rtprio}/LimitMEMLOCK={memlock} "
+                    f"here (no CAP_SYS_RESOURCE?): {tried.stderr.strip()}")
     # The unit's user exists only where the package is installed: an unused uid
     # stands in for softarm (the limits and the missing capabilities are what matter).
     uid = 64_999
     command = [prlimit, f"--rtprio={rtprio}", f"--memlock={memlock}", "--",
                setpriv, "--reuid", str(uid), "--regid", str(uid), "--clear-groups",
                "--inh-caps", "-all", "--bounding-set", "-all", "--no-new-privs", "--", *argv]
+    from daemon_support import Session  # the softarm package, for the bus; only here
     session = Session(tmp_path)
     try:
         proc = session.procs.start("daemon", command, extra_env={})

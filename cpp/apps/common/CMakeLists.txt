@@ -31,7 +31,7 @@ function(softarm_install_unit unit)
     string(REPLACE \"/usr/local/bin/\" \"\${bindir}/\" unit \"\${unit}\")
     string(REPLACE \"/usr/local/etc/softarm/\" \"\${configdir}/\" unit \"\${unit}\")
     file(WRITE \"${CMAKE_CURRENT_BINARY_DIR}/${unit}\" \"\${unit}\")
-    file(INSTALL \"${CMAKE_CURRENT_BINARY_DIR}/${unit}\" DESTINATION \"\$ENV{DESTDIR}\${unitdir}\")
+    file(INSTALL \"${CMAKE_CURRENT_BINARY_DIR}/${unit}\" DESTINATION \"\${unitdir}\")
   ")
 endfunction()
 
@@ -54,7 +54,7 @@ function(softarm_install_config)
           message(STATUS \"Kept edited: \${dest} (the shipped version is \${dest}.new)\")
         endif()
       else()
-        file(INSTALL \"${file}\" DESTINATION \"\$ENV{DESTDIR}\${configdir}\")
+        file(INSTALL \"${file}\" DESTINATION \"\${configdir}\")
       endif()
     ")
   endforeach()
@@ -64,9 +64,9 @@ endfunction()
 # softarm-.service.d/ to each softarm-*.service) and the user it runs as.
 install(CODE "include(\"${PROJECT_BINARY_DIR}/softarm_install_dirs.cmake\")
   file(INSTALL \"${PROJECT_SOURCE_DIR}/config/softarm-hardening.conf\"
-       DESTINATION \"\$ENV{DESTDIR}\${unitdir}/softarm-.service.d\" RENAME 10-hardening.conf)
+       DESTINATION \"\${unitdir}/softarm-.service.d\" RENAME 10-hardening.conf)
   file(INSTALL \"${PROJECT_SOURCE_DIR}/config/sysusers.d/softarm.conf\"
-       DESTINATION \"\$ENV{DESTDIR}\${sysusersdir}\")
+       DESTINATION \"\${sysusersdir}\")
 ")
 # softarm-mocap is the Python package's console script; its unit and config
 # are installed with the daemons' (the unit expects the entry point in bindir).
