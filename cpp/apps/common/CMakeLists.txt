@@ -63,8 +63,8 @@ endfunction()
 # What every softarm unit shares: the hardening drop-in (systemd applies
 # softarm-.service.d/ to each softarm-*.service) and the user it runs as.
 install(CODE "include(\"${PROJECT_BINARY_DIR}/softarm_install_dirs.cmake\")
-  file(INSTALL \"${PROJECT_SOURCE_DIR}/config/softarm-hardening.conf\"
-       DESTINATION \"\${unitdir}/softarm-.service.d\" RENAME 10-hardening.conf)
+  file(INSTALL \"${PROJECT_SOURCE_DIR}/config/softarm-.service.d/10-hardening.conf\"
+       DESTINATION \"\${unitdir}/softarm-.service.d\")
   file(INSTALL \"${PROJECT_SOURCE_DIR}/config/sysusers.d/softarm.conf\"
        DESTINATION \"\${sysusersdir}\")
 ")
