@@ -46,6 +46,11 @@ def main(argv: list[str] | None = None) -> int:
                                                    "mocap that the configured segment moves the configured "
                                                    "way, write the commissioning record")
     commission_command.add_arguments(commission)
+    from softarm.view import command as view_command
+
+    view = sub.add_parser("view", help="the arm, surfaces, references, forces, pressures and state "
+                                       "transitions in Rerun: a log replayed, or live from the bus")
+    view_command.add_arguments(view)
     args = parser.parse_args(argv)
     if args.command in harness_cli.COMMANDS:
         return harness_cli.run(args)
@@ -59,6 +64,8 @@ def main(argv: list[str] | None = None) -> int:
         return estop_command.run_from_args(args)
     if args.command == "mocap-zero":
         return mocap_zero.run_from_args(args)
+    if args.command == "view":
+        return view_command.run_from_args(args)
     if args.command == "commission":
         return commission_command.run_from_args(args)
     if args.command == "bench":
