@@ -98,7 +98,7 @@ def curvature_run(tmp_path_factory):
 
     def edit(doc):
         doc.update(duration=1.5, acceptance={})
-        doc["metrics"] = {"window": [0.5, 1.5]}
+        doc["metrics"] = {"window": [0.3, 1.2]}  # after the task at 0.2 s
         doc["runs"] = doc["runs"][:1]
 
     result = Harness(tmp / "runs", progress=lambda line: None, plots=False).run(scenario_copy(tmp, "curvature_tracking", edit))
