@@ -10,6 +10,7 @@ from softarm.bench import report as bench_report
 from softarm.client import cli as client_cli
 from softarm.commission import command as commission_command
 from softarm.emulators import command as emulate_command
+from softarm.export import command as export_command
 from softarm.identify import command as identify_command
 from softarm.operator import estop as estop_command
 
@@ -46,6 +47,9 @@ def main(argv: list[str] | None = None) -> int:
                                                    "mocap that the configured segment moves the configured "
                                                    "way, write the commissioning record")
     commission_command.add_arguments(commission)
+    export = sub.add_parser("export", help="a log as MCAP (Foxglove, PlotJuggler) or CSV/Parquet tables "
+                                           "per channel (README: Export)")
+    export_command.add_arguments(export)
     args = parser.parse_args(argv)
     if args.command in harness_cli.COMMANDS:
         return harness_cli.run(args)
@@ -59,6 +63,8 @@ def main(argv: list[str] | None = None) -> int:
         return estop_command.run_from_args(args)
     if args.command == "mocap-zero":
         return mocap_zero.run_from_args(args)
+    if args.command == "export":
+        return export_command.run_from_args(args)
     if args.command == "commission":
         return commission_command.run_from_args(args)
     if args.command == "bench":
