@@ -353,3 +353,45 @@ def test_missing_log_is_one_line(tmp_path):
                            "csv", "--out", str(tmp_path / "o")], capture_output=True, text=True, timeout=60)
     assert done.returncode == 2 and done.stderr.strip() == f"softarm export: {tmp_path / 'none.lcmlog'}: no such log file"
     assert not (tmp_path / "o").exists()
+
+
+def test_non_finite_doubles_and_the_bridges_arrays(tmp_path):
+    """A softarm-valves state whose read-back failed (actual = NaN, docs/VALVES.md), and a
+    +inf: null in MCAP's JSON (valid under the schema), NaN/inf in Parquet, empty/inf in CSV;
+    its per-valve words and counters as named columns."""
+    jsonschema = pytest.importorskip("jsonschema")
+    import pandas as pd
+    import pyarrow.parquet as pq
+    from mcap.reader import make_reader
+
+    from softarm.lcmtypes import valve_state_t
+
+    m = valve_state_t()
+    m.utime, m.cycle, m.command_seq, m.num_chambers = 1_000_000, 7, -1, 2 * N
+    m.requested = [float(k) for k in range(2 * N)]
+    m.setpoints = [float("inf")] + [0.5] * (2 * N - 1)
+    m.actual = [float("nan")] * (2 * N)
+    m.limited = [k % 3 == 0 for k in range(2 * N)]
+    m.num_valves, m.diagnostics = 2 * N, [-1] * (2 * N)
+    m.status_word, m.last_error = -1, "connection refused"
+    m.num_counters, m.counter_names, m.counter_values = 2, ["reconnects", "cycles_late"], [3, 0]
+    log = tmp_path / "valves.lcmlog"
+    sink = lcm.EventLog(str(log), "w", overwrite=True)
+    sink.write_event(2_000_000, "SOFTARM_VALVE_STATE", m.encode())
+    sink.close()
+    export(log, "mcap", tmp_path / "v.mcap")
+    with open(tmp_path / "v.mcap", "rb") as f:
+        ((schema, channel, message),) = list(make_reader(f).iter_messages())
+    doc = json.loads(message.data)
+    jsonschema.validate(doc, json.loads(schema.data))
+    assert doc["actual"] == [None] * (2 * N) and doc["setpoints"][0] is None and same(doc, m)
+    assert message.log_time == 1_000_000_000 and message.publish_time == 2_000_000_000
+    for fmt in ("csv", "parquet"):
+        export(log, fmt, tmp_path / fmt)
+    (row,) = pq.read_table(tmp_path / "parquet" / "SOFTARM_VALVE_STATE.parquet").to_pylist()
+    (csv_row,) = pd.read_csv(tmp_path / "csv" / "SOFTARM_VALVE_STATE.csv").to_dict("records")
+    for r in (row, csv_row):
+        assert math.isnan(r["actual_1a"]) and math.isnan(r["actual_5b"]) and r["setpoints_1a"] == math.inf
+        assert r["requested_3b"] == 5.0 and bool(r["limited_2b"]) and r["diagnostics_10"] == -1
+        assert r["counter_reconnects"] == 3 and r["counter_cycles_late"] == 0 and r["last_error"] == "connection refused"
+        assert "counter_names" not in r and "actual_11" not in r
