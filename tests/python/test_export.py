@@ -348,6 +348,15 @@ def test_out_that_cannot_be_written_is_one_line_before_any_work(tmp_path, fmt, o
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file", "torn.lcmlog"]
 
 
+def test_out_that_is_the_log_is_refused(tmp_path):
+    log = tmp_path / "run.lcmlog"
+    log.write_bytes(b"\xed\xa1\xda\x01" + b"\x00" * 40)
+    done = subprocess.run([sys.executable, "-m", "softarm", "export", str(log), "--format", "mcap", "--out",
+                           str(log)], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2 and done.stderr.strip() == f"softarm export: --out {log}: is the log itself"
+    assert log.read_bytes() == b"\xed\xa1\xda\x01" + b"\x00" * 40
+
+
 def test_missing_log_is_one_line(tmp_path):
     done = subprocess.run([sys.executable, "-m", "softarm", "export", str(tmp_path / "none.lcmlog"), "--format",
                            "csv", "--out", str(tmp_path / "o")], capture_output=True, text=True, timeout=60)

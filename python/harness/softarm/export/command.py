@@ -77,6 +77,8 @@ def export(log: Path, fmt: str, out: Path, say=print) -> Optional[str]:
     from softarm.export.reader import LogReader
 
     check_log(log)
+    if out.exists() and out.resolve() == log.resolve():
+        raise ExportError(f"--out {out}: is the log itself")
     check_out(out, fmt)
     reader = LogReader(str(log))
     if fmt == "mcap":
@@ -106,8 +108,8 @@ def export(log: Path, fmt: str, out: Path, say=print) -> Optional[str]:
     for (channel, why), n in sorted(reader.skipped.items()):
         say(f"  skipped {channel}: {n} events, {why}")
     if reader.torn_at is not None:
-        return (f"{PROG}: {log}: torn at byte {reader.torn_at} of {reader.size} (after event "
-                f"{reader.events_read}); the {reader.events_read} events before it were exported")
+        return (f"{PROG}: {log}: torn at byte {reader.torn_at} of {reader.size}; the "
+                f"{reader.events_read} events before it were exported")
     return None
 
 
