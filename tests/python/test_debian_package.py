@@ -9,7 +9,9 @@ dependencies from the Debian registry, the daemons run and print the installed
 config, the softarm user exists; with systemd installed too the units verify
 and rate OK; an upgrade keeps an edited config (conffiles).
 
-Needs root (chroot), debootstrap and the network to deb.debian.org.
+Needs root (chroot), debootstrap and the network to deb.debian.org; the root
+tests run when the cached root exists or SOFTARM_TEST_DEBIAN_ROOT=1 (its first
+download takes minutes), and are skipped, saying so, otherwise.
 """
 
 from __future__ import annotations
@@ -51,10 +53,18 @@ def deb() -> Path:
     return path
 
 
+CACHED_ROOT = Path(os.environ.get("SOFTARM_DEBIAN_ROOT", "/var/cache/softarm/debian12-root"))
+
+
 @pytest.fixture(scope="module")
 def debian_root(tmp_path_factory) -> Path:
     if os.geteuid() != 0 or shutil.which("debootstrap") is None:
         pytest.skip("needs root and debootstrap")
+    # The first root is a 4-5 minute download of Debian: the suite makes it only
+    # when asked (or when a cached one is there), so the default run stays short.
+    if not (CACHED_ROOT / ".softarm-ready").exists() and os.environ.get("SOFTARM_TEST_DEBIAN_ROOT") != "1":
+        pytest.skip(f"no cached Debian 12 root at {CACHED_ROOT}: run `bash scripts/debian_root.sh` once "
+                    f"(or set SOFTARM_TEST_DEBIAN_ROOT=1) to install the package in a clean root")
     made = run(["bash", REPO_ROOT / "scripts/debian_root.sh"])
     assert made.returncode == 0, made.stderr[-3000:]
     cache = Path(made.stdout.strip().splitlines()[-1])
