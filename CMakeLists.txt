@@ -94,6 +94,10 @@ target_link_libraries(softarm_plant PUBLIC softarm_core PRIVATE yaml-cpp
 # ---- daemons ----
 if(SOFTARM_BUILD_APPS)
   find_package(CLI11 REQUIRED)
+  # softarm_version.hpp: the project version for every binary's --version.
+  configure_file(${CMAKE_CURRENT_SOURCE_DIR}/cpp/apps/common/version.hpp.in
+    ${CMAKE_CURRENT_BINARY_DIR}/generated/softarm_version.hpp @ONLY)
+  include_directories(${CMAKE_CURRENT_BINARY_DIR}/generated)
   file(GLOB SOFTARM_PLANT_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/apps/plant/*.cpp)
   add_executable(softarm-plant ${CMAKE_CURRENT_SOURCE_DIR}/cpp/apps/softarm_plant_main.cpp
     ${SOFTARM_PLANT_APP_SOURCES})

@@ -27,6 +27,7 @@
 #include <optional>
 #include <string>
 
+#include "common/parse_command_line.hpp"
 #include "common/signals.hpp"
 #include "plant/plant_clock_modes.hpp"
 #include "plant/plant_outputs.hpp"
@@ -42,8 +43,7 @@ using softarm::plant_app::g_stop;
 void onSignal(int) { g_stop = 1; }
 
 int fail(int code, const std::string& message) {
-  std::fprintf(stderr, "softarm-plant: %s\n", message.c_str());
-  return code;
+  return softarm::apps::failWithLine("softarm-plant", code, message);
 }
 
 }  // namespace
@@ -76,13 +76,7 @@ int main(int argc, char** argv) {
                  "sim: LCM log of task_command_t events at their scenario times; each rides in the "
                  "sim clock of its tick");
   app.add_flag("--recorder", recorder, "sim: wait for softarm-recorder's ack of every clock");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    return fail(2, e.what());
-  }
+  if (const auto code = softarm::apps::parseCommandLine(app, "softarm-plant", argc, argv)) return *code;
 
   softarm::plant::PlantConfig config;
   try {

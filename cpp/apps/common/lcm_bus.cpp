@@ -39,12 +39,11 @@ namespace {
 void ignoreMessage(const lcm_recv_buf_t*, const char*, void* seen) { *static_cast<bool*>(seen) = true; }
 }  // namespace
 
-bool LcmBus::warmUp(const std::string& channel, int timeout_ms) {
+bool LcmBus::warmUp(const std::string& channel, const std::vector<uint8_t>& payload, int timeout_ms) {
   bool seen = false;
   lcm_subscription_t* s = lcm_subscribe(lcm_, channel.c_str(), &ignoreMessage, &seen);
   if (s == nullptr) return false;
-  const uint8_t byte = 0;
-  if (lcm_publish(lcm_, channel.c_str(), &byte, 1) == 0) {
+  if (lcm_publish(lcm_, channel.c_str(), payload.data(), static_cast<unsigned int>(payload.size())) == 0) {
     for (int waited = 0; !seen && waited < timeout_ms; waited += 10) {
       pollfd p{fd_, POLLIN, 0};
       if (::poll(&p, 1, 10) > 0 && (p.revents & POLLIN)) lcm_handle(lcm_);

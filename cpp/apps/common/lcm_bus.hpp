@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace softarm::apps {
 
@@ -33,7 +34,7 @@ class LcmBus {
   // and handles it when it loops back (waiting up to timeout_ms). The first
   // lcm_handle() of a process makes glib allocate LCM's handle mutex; doing it
   // here keeps that out of the loop. True if the message came back.
-  bool warmUp(const std::string& channel, int timeout_ms);
+  bool warmUp(const std::string& channel, const std::vector<uint8_t>& payload, int timeout_ms);
 
  private:
   lcm_t* lcm_ = nullptr;

@@ -1,7 +1,8 @@
 #include "command_line.hpp"
 
 #include <CLI/CLI.hpp>
-#include <cstdio>
+
+#include "common/parse_command_line.hpp"
 
 namespace softarm::daemon {
 
@@ -23,18 +24,8 @@ std::optional<CommandLine> parseCommandLine(int argc, char** argv, int* exit_cod
                                                "permitted)");
   app.add_flag("--print-config", c.print_config, "print the effective config, defaults included, "
                                                  "as YAML and exit");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    *exit_code = app.exit(e);
-    return std::nullopt;
-  } catch (const CLI::ParseError& e) {
-    std::string what = e.what();
-    for (char& ch : what) {
-      if (ch == '\n') ch = ' ';
-    }
-    std::fprintf(stderr, "softarm-controller: %s (see --help)\n", what.c_str());
-    *exit_code = 2;
+  if (const auto code = apps::parseCommandLine(app, "softarm-controller", argc, argv)) {
+    *exit_code = *code;
     return std::nullopt;
   }
   c.clock = clock == "sim" ? ClockMode::kSim : ClockMode::kWall;

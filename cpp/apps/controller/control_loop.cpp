@@ -58,8 +58,9 @@ int64_t ControlLoop::wallUtime(int64_t monotonic_ns) const {
   return realtime_base_us_ + (monotonic_ns - monotonic_base_ns_) / 1000;
 }
 
-void ControlLoop::run(const volatile std::sig_atomic_t* stop, const sigset_t& wait_mask) {
-  bus_.warmUp(config_.lcm.channel_prefix + "CONTROLLER_STARTUP", 200);
+void ControlLoop::run(const volatile std::sig_atomic_t* stop, const sigset_t& wait_mask,
+                      const std::vector<uint8_t>& startup_message) {
+  bus_.warmUp(config_.lcm.channel_prefix + "CONTROLLER_STARTUP", startup_message, 200);
   allocations_base_ = probe_.count();
   next_watchdog_ns_ = monotonicNs();
   if (clock_ == ClockMode::kWall) runWall(stop);

@@ -26,6 +26,7 @@
 #include <csignal>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "common/allocation_probe.hpp"
 #include "command_publisher.hpp"
@@ -55,7 +56,9 @@ class ControlLoop {
 
   // Runs until *stop is set. wait_mask: the signal mask while waiting for
   // LCM in sim mode (SIGINT/SIGTERM unblocked; they are blocked otherwise).
-  void run(const volatile std::sig_atomic_t* stop, const sigset_t& wait_mask);
+  // startup_message: the encoded controller_startup_t, published once first.
+  void run(const volatile std::sig_atomic_t* stop, const sigset_t& wait_mask,
+           const std::vector<uint8_t>& startup_message);
 
   // The configured safe action on <prefix>VALVE_CMD and a last status.
   void shutdown();

@@ -23,6 +23,7 @@
 #include "control_loop.hpp"
 #include "daemon_config.hpp"
 #include "realtime_setup.hpp"
+#include "startup_message.hpp"
 #include "softarm/config_error.hpp"
 
 namespace {
@@ -91,7 +92,7 @@ int main(int argc, char** argv) {
                  static_cast<int>(config.controller.robot.model.lengths.size()), config.lcm.url.c_str(),
                  config.lcm.channel_prefix.c_str());
     notifier.notify(sim ? "READY=1\nSTATUS=running, sim clock" : "READY=1\nSTATUS=running, wall clock");
-    loop.run(&g_stop, wait_mask);
+    loop.run(&g_stop, wait_mask, encodeStartupMessage(config, options->config_path, options->clock));
     loop.shutdown();
     notifier.notify("STOPPING=1");
     const TimingSummary compute = loop.timing().sinceStart(TimingStats::kCompute);

@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <string>
 
+#include "common/parse_command_line.hpp"
 #include "common/signals.hpp"
 #include "recorder.hpp"
 
@@ -32,12 +33,7 @@ int main(int argc, char** argv) {
   app.add_option("--output", output, "the LCM log to write")->required();
   app.add_flag("--ack", ack, "acknowledge every <prefix>SIM_CLOCK on <prefix>RECORDER_ACK (sim lockstep)");
   app.add_option("--channel-prefix", prefix, "channel prefix");
-  app.set_version_flag("--version", "softarm-recorder " SOFTARM_VERSION);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  if (const auto code = softarm::apps::parseCommandLine(app, "softarm-recorder", argc, argv)) return *code;
 
   struct sigaction action {};
   action.sa_handler = onSignal;

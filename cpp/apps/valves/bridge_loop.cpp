@@ -75,7 +75,7 @@ void BridgeLoop::sleepUntil(int64_t deadline_ns, const volatile std::sig_atomic_
 }
 
 void BridgeLoop::run(const volatile std::sig_atomic_t* stop) {
-  bus_.warmUp(config_.lcm.channel_prefix + "VALVES_STARTUP", 200);
+  bus_.warmUp(config_.lcm.channel_prefix + "VALVES_STARTUP", {0}, 200);
   allocations_base_ = probe_.count();
   int64_t deadline = monotonicNs();
   next_watchdog_ns_ = deadline;

@@ -20,6 +20,7 @@
 #include "bridge_loop.hpp"
 #include "common/exit_message.hpp"
 #include "common/lcm_bus.hpp"
+#include "common/parse_command_line.hpp"
 #include "common/sd_notify.hpp"
 #include "softarm/config_error.hpp"
 #include "valves_config.hpp"
@@ -45,13 +46,7 @@ int main(int argc, char** argv) {
   app.add_option("--config", config_path, "bridge config (YAML: terminal, chambers, limits, safety, lcm)")->required();
   app.add_option("--lcm-url", lcm_url, "LCM URL (default: lcm.url of the config)");
   app.add_flag("--print-config", print_config, "print the effective config, defaults included, as YAML and exit");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    return fail(2, std::string(e.what()) + " (see --help)");
-  }
+  if (const auto code = softarm::apps::parseCommandLine(app, "softarm-valves", argc, argv)) return *code;
 
   ValvesConfig config;
   try {

@@ -16,6 +16,8 @@ from typing import Any, Dict, List, Optional, Tuple
 import numpy as np
 import yaml
 
+from softarm.commandline import UsageError
+
 from softarm import metrics as M
 from softarm import plots as P
 from softarm.logs import RunLog, read_log
@@ -42,7 +44,7 @@ def detect_experiment(log: RunLog) -> str:
             return "surface"
         if m.mode == T.MODE_PRESSURE:
             return "identification"
-    raise ValueError(f"{log.path}: no CURVATURE, IMPEDANCE or PRESSURE task in the log: nothing to evaluate")
+    raise UsageError(f"{log.path}: no CURVATURE, IMPEDANCE or PRESSURE task in the log: nothing to evaluate")
 
 
 def _beside(log_path: Path, name: str, fallback: Optional[Path]) -> Optional[Path]:

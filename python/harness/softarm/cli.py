@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import argparse
 import sys
 
 from softarm import harness_cli
 from softarm.bench import report as bench_report
 from softarm.client import cli as client_cli
+from softarm.commandline import ArgumentParser, add_version, guarded
 from softarm.commission import command as commission_command
 from softarm.emulators import command as emulate_command
 from softarm.identify import command as identify_command
@@ -15,12 +15,19 @@ from softarm.operator import estop as estop_command
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="softarm", description=__doc__)
+    # Every subcommand: a bad input is one line and exit 2 (softarm.commandline).
+    return guarded(lambda: _main(argv))
+
+
+def _main(argv: list[str] | None) -> int:
+    parser = ArgumentParser(prog="softarm", description=__doc__)
+    add_version(parser)
     sub = parser.add_subparsers(dest="command", required=True)
     harness_cli.add_subcommands(sub)  # demo, run, plot, spy
     client_cli.add_subcommands(sub)  # task, status
     bench = sub.add_parser("bench", help="benchmark the model terms against the numpy reference, "
-                                         "write docs/BENCHMARKS.md and print the table")
+                                         "write the report (runs/bench-<time>/, --out, or "
+                                         "--update-docs: docs/BENCHMARKS.md) and print the table")
     bench_report.add_arguments(bench)
     bench.add_argument("--daemon", action="store_true",
                        help="instead, the daemon section (softarm.bench.daemon): 60 s (--quick: 10 s) at "

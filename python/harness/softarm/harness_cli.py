@@ -15,6 +15,8 @@ import sys
 from pathlib import Path
 from typing import List
 
+from softarm.commandline import UsageError, fail
+
 __all__ = ["COMMANDS", "add_subcommands", "run"]
 
 COMMANDS = ("demo", "run", "plot", "spy")
@@ -66,8 +68,7 @@ def _common(p: argparse.ArgumentParser) -> None:
 
 
 def _fail(code: int, message: str) -> int:
-    print(f"softarm: {message}", file=sys.stderr)
-    return code
+    return fail(message, code)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -86,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         with interrupt.handling():
             return _dispatch(args)
-    except (ScenarioError, MissingBinary, FileNotFoundError) as e:
+    except (ScenarioError, MissingBinary, FileNotFoundError, UsageError) as e:
         return _fail(2, str(e))
     except HardwareRefused as e:
         return _fail(4, f"refused: {e}")

@@ -14,6 +14,7 @@ from pathlib import Path
 
 from softarm.contact_sensor_t import contact_sensor_t
 from softarm.contact_transition_t import contact_transition_t
+from softarm.controller_startup_t import controller_startup_t
 from softarm.controller_status_t import controller_status_t
 from softarm.estop_t import estop_t
 from softarm.input_channel_status_t import input_channel_status_t
@@ -33,8 +34,8 @@ import softarm as _package
 # lcm-gen's code refers to nested types as `softarm.mocap_body_t.<method>`, i.e.
 # it expects the package attribute to be the class (its own __init__.py, not
 # installed here, rebinds them so). Bind every type the same way.
-for _type in (contact_sensor_t, contact_transition_t, controller_status_t, estop_t,
-              input_channel_status_t, mocap_body_t, mocap_bridge_status_t, mocap_frame_t,
+for _type in (contact_sensor_t, contact_transition_t, controller_startup_t, controller_status_t,
+              estop_t, input_channel_status_t, mocap_body_t, mocap_bridge_status_t, mocap_frame_t,
               plant_state_t, recorder_ack_t, sim_clock_t, task_command_t, terminal_pressures_t,
               valve_command_t, valve_state_t):
     setattr(_package, _type.__name__, _type)
@@ -46,6 +47,7 @@ __all__ = [
     "JAR",
     "contact_sensor_t",
     "contact_transition_t",
+    "controller_startup_t",
     "controller_status_t",
     "estop_t",
     "input_channel_status_t",

@@ -18,6 +18,8 @@ from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
+from softarm.commandline import UsageError
+
 __all__ = ["RunLog", "Transition", "clock_tasks", "plant_log_beside", "read_log", "STATE_NAMES",
            "TASK_MODE_NAMES"]
 
@@ -170,7 +172,7 @@ def read_log(path: "os.PathLike[str] | str", plant_log: "os.PathLike[str] | str 
     if not ground_truth:
         return _estimate_log(path, counts, statuses, valves, tasks)
     if not states:
-        raise ValueError(f"{path}: no SOFTARM_PLANT_STATE in the log (was the plant running?)")
+        raise UsageError(f"{path}: no SOFTARM_PLANT_STATE in the log (was the plant running?)")
     n = states[0].num_segments
 
     # Ground truth: a plant state per period, once (the logger hears each once;
@@ -245,7 +247,7 @@ def _estimate_log(path: str, counts: Counter, statuses: list, valves: list, task
     """A real arm's log: no plant states; the daemon's statuses are the record.
     The run starts with the first status (the arm was there before the log)."""
     if not statuses:
-        raise ValueError(f"{path}: no SOFTARM_STATUS in the log (was a daemon running on that bus?)")
+        raise UsageError(f"{path}: no SOFTARM_STATUS in the log (was a daemon running on that bus?)")
     statuses = sorted(statuses, key=lambda st: st.utime)
     n = statuses[0].num_segments
     utime0, utime_end = int(statuses[0].utime), int(statuses[-1].utime)
@@ -285,4 +287,4 @@ def _events(path: str):
     try:
         yield from lcm.EventLog(path, "r")
     except (IOError, ValueError) as e:
-        raise ValueError(f"{path}: the log is torn or truncated ({e})") from None
+        raise UsageError(f"{path}: the log is torn or truncated ({e})") from None

@@ -29,6 +29,8 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from softarm.commandline import UsageError
+
 from softarm.logs import RunLog
 
 __all__ = ["check_acceptance", "curvature_metrics", "format_checks", "format_comparison", "format_run_table",
@@ -39,7 +41,7 @@ def _task_start(log: RunLog, reason: str) -> float:
     for t in log.transitions:
         if t.reason == reason:
             return t.time
-    raise ValueError(f"{log.path}: the controller never accepted a task ({reason!r} not among its "
+    raise UsageError(f"{log.path}: the controller never accepted a task ({reason!r} not among its "
                      f"transitions: {[t.reason for t in log.transitions]})")
 
 
@@ -66,14 +68,14 @@ def curvature_metrics(log: RunLog, window: Tuple[float, float]) -> Dict[str, Any
 
     tasks = _tasks_of_mode(log, T.MODE_CURVATURE)
     if not tasks:
-        raise ValueError(f"{log.path}: no CURVATURE task in the log")
+        raise UsageError(f"{log.path}: no CURVATURE task in the log")
     task = tasks[0]
     t0 = _task_start(log, "task CURVATURE")
     ref = reference_of_task(task, log.n)
     t = log.truth_time
     sel = (t >= t0 + window[0]) & (t <= t0 + window[1])
     if sel.sum() < 2:
-        raise ValueError(f"{log.path}: the window {window} s after the task at {t0:.3f} s holds no "
+        raise UsageError(f"{log.path}: the window {window} s after the task at {t0:.3f} s holds no "
                          f"plant states (the log ends at {t[-1]:.3f} s)")
     q_bar = np.array([ref.evaluate(tk - t0)[0] for tk in t[sel]])
     err = q_bar - log.truth_q[sel]
@@ -127,11 +129,11 @@ def surface_metrics(log: RunLog, surfaces: Dict[str, Dict[str, Any]], default_su
 
     tasks = _tasks_of_mode(log, T.MODE_IMPEDANCE)
     if not tasks:
-        raise ValueError(f"{log.path}: no IMPEDANCE task in the log")
+        raise UsageError(f"{log.path}: no IMPEDANCE task in the log")
     task = tasks[0]
     name = task.surface or default_surface
     if name not in surfaces:
-        raise ValueError(f"{log.path}: the task's surface {name!r} is not in the controller config")
+        raise UsageError(f"{log.path}: the task's surface {name!r} is not in the controller config")
     surface = surface_from_spec(surfaces[name])
     has_targets = any(task.x_approach) or any(task.x_target)
     x_t = np.asarray(task.x_target if has_targets else default_target, float)
@@ -196,7 +198,7 @@ def identification_metrics(log: RunLog) -> Dict[str, Any]:
 
     tasks = _tasks_of_mode(log, T.MODE_PRESSURE)
     if not tasks:
-        raise ValueError(f"{log.path}: no PRESSURE task in the log")
+        raise UsageError(f"{log.path}: no PRESSURE task in the log")
     pressure_rows = log.valve_pressures[log.valve_mode == V.MODE_PRESSURE]
     applied = [bool(len(pressure_rows)) and bool(np.any(np.all(
         np.abs(pressure_rows - np.asarray(m.pressures)) <= 1e-9, axis=1))) for m in tasks]

@@ -17,7 +17,9 @@ from pathlib import Path
 from typing import TextIO
 
 from softarm.bench import report
+from softarm.bench import output as bench_output
 from softarm.bench.markdown_sections import update_section_file
+from softarm.commandline import UsageError
 
 TICK_SIZES = (1, 2, 5, 8, 16, 32, 64, 128)
 TICK_TARGET_NS = 2000.0  # SPEC 9: median tick at n = 5 on one core
@@ -116,8 +118,8 @@ def run(build_dir: str, output: str, quick: bool, progress: TextIO = sys.stderr)
 
 def run_from_args(args: argparse.Namespace) -> int:
     try:
-        run(args.build_dir, args.output, args.quick)
-    except report.BenchError as e:
+        run(args.build_dir, bench_output.resolve(args), args.quick)
+    except (report.BenchError, UsageError) as e:
         print(f"softarm bench: {e}", file=sys.stderr)
         return 2
     return 0

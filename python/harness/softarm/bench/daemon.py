@@ -45,7 +45,9 @@ from urllib.parse import urlparse
 
 import numpy as np
 
+from softarm.bench import output as bench_output
 from softarm.bench.markdown_sections import update_section_file
+from softarm.commandline import UsageError
 
 SECTION = "daemon"
 DAEMON_PRIORITY = 80  # what config/softarm-controller.service runs it at
@@ -490,16 +492,16 @@ def run_report(build_dir="build", output="docs/BENCHMARKS.md", quick: bool = Fal
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--build-dir", default="build", help="CMake build with the apps (default: build)")
-    parser.add_argument("--output", default="docs/BENCHMARKS.md",
-                        help="report file; only its daemon section is rewritten")
+    bench_output.add_arguments(parser)
     parser.add_argument("--quick", action="store_true", help=f"{QUICK_S:g} s instead of {FULL_S:g} s")
     parser.add_argument("--duration", type=float, default=None, help="seconds of the run (overrides --quick)")
 
 
 def run_from_args(args: argparse.Namespace) -> int:
     try:
-        section = run_report(args.build_dir, args.output, args.quick, getattr(args, "duration", None))
-    except BenchError as e:
+        section = run_report(args.build_dir, bench_output.resolve(args), args.quick,
+                             getattr(args, "duration", None))
+    except (BenchError, UsageError) as e:
         print(f"softarm bench --daemon: {e}", file=sys.stderr)
         return 2
     print(section)

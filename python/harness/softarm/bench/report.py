@@ -27,7 +27,9 @@ from typing import TextIO
 
 import numpy as np
 
+from softarm.bench import output as bench_output
 from softarm.bench.markdown_sections import update_section_file
+from softarm.commandline import UsageError
 
 SECTION = "model"
 BENCH_BINARY = "softarm_bench"
@@ -494,14 +496,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              f"repeats) instead of {FULL.repetitions} of {FULL.min_time_s:g} s")
     parser.add_argument("--build-dir", default="build",
                         help="CMake build with softarm_bench (default: build)")
-    parser.add_argument("--output", default="docs/BENCHMARKS.md",
-                        help="report file; only its model section is rewritten (default: docs/BENCHMARKS.md)")
+    bench_output.add_arguments(parser)
 
 
 def run_from_args(args: argparse.Namespace) -> int:
     try:
-        section = run_report(args.build_dir, args.output, args.filter, args.quick)
-    except BenchError as e:
+        section = run_report(args.build_dir, bench_output.resolve(args), args.filter, args.quick)
+    except (BenchError, UsageError) as e:
         print(f"softarm bench: {e}", file=sys.stderr)
         return 2
     print(section)

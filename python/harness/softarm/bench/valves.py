@@ -37,7 +37,9 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
+from softarm.bench import output as bench_output
 from softarm.bench.markdown_sections import update_section_file
+from softarm.commandline import UsageError
 
 SECTION = "valves"
 CHAMBERS = 10
@@ -336,8 +338,8 @@ def run_report(build_dir: str, output: str, quick: bool) -> str:
 
 def run_from_args(args: argparse.Namespace) -> int:
     try:
-        section = run_report(args.build_dir, args.output, args.quick)
-    except BenchError as e:
+        section = run_report(args.build_dir, bench_output.resolve(args), args.quick)
+    except (BenchError, UsageError) as e:
         print(f"softarm bench --valves: {e}", file=sys.stderr)
         return 2
     print(section)

@@ -70,6 +70,7 @@ def _fail(message: str, code: int = 2) -> int:
 
 def run_from_args(args: argparse.Namespace) -> int:
     import softarm
+    from softarm.commandline import UsageError, check_writable
     from softarm.identify import (IdentificationError, format_report, identify, pulse_train,
                                   write_robot_config)
 
@@ -77,6 +78,11 @@ def run_from_args(args: argparse.Namespace) -> int:
         return _fail("give a LOG to identify, or --excite CSV to write a pulse train")
     if args.excite is None and args.segments is not None:
         return _fail("--segments is for --excite (a fit takes the arm from --config)")
+    try:  # before the fit, which takes minutes
+        check_writable(args.out)
+        check_writable(args.excite, "--excite")
+    except UsageError as e:
+        return _fail(str(e))
     config = args.config
     if config is None and not (args.excite is not None and args.segments is not None):
         try:

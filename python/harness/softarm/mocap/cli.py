@@ -7,7 +7,6 @@ replay log); 2 a bad config or usage (one line naming the key).
 
 from __future__ import annotations
 
-import argparse
 import sys
 from typing import List, Optional
 
@@ -15,14 +14,14 @@ __all__ = ["main"]
 
 
 def main(argv: Optional[List[str]] = None) -> int:
-    import softarm
+    from softarm.commandline import ArgumentParser, add_version
     from softarm.mocap.bridge import Bridge
     from softarm.mocap.config import MocapConfigError, load_config
 
-    p = argparse.ArgumentParser(prog="softarm-mocap", description=__doc__.splitlines()[0])
+    p = ArgumentParser(prog="softarm-mocap", description=__doc__.splitlines()[0])
     p.add_argument("--config", required=True, help="the bridge's config (config/mocap.yaml)")
     p.add_argument("--lcm-url", default=None, help="LCM URL (default: the config's lcm.url)")
-    p.add_argument("--version", action="version", version=f"softarm-mocap {softarm.__version__}")
+    add_version(p)
     args = p.parse_args(argv)
     try:
         config = load_config(args.config)
