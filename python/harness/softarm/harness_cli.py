@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 from typing import List
 
-from softarm.commandline import UsageError, fail
+from softarm.commandline import UsageError, check_writable, fail
 
 __all__ = ["COMMANDS", "add_subcommands", "run"]
 
@@ -101,6 +101,8 @@ def run(args: argparse.Namespace) -> int:
 
 def _dispatch(args: argparse.Namespace) -> int:
     from softarm import interrupt
+
+    check_writable(args.out, directory=True)  # demo, run, plot: before the runs
 
     if args.command == "demo":
         from softarm.demo import run_demo

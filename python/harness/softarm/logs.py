@@ -279,11 +279,18 @@ def _estimate_log(path: str, counts: Counter, statuses: list, valves: list, task
         missing_plant_states=0, plant_log=None, utime0=utime0, ground_truth=False)
 
 
+_LCM_SYNC = bytes.fromhex("EDA1DA01")  # every LCM log event begins with it (lcm/eventlog.c)
+
+
 def _events(path: str):
     """The log's events; a torn last event (a log cut mid-write) ends the
     iteration with a clear error rather than a partial message."""
     import lcm
 
+    with open(path, "rb") as f:
+        head = f.read(4)
+    if head != _LCM_SYNC:  # a config, a CSV, an empty file: say so rather than "torn"
+        raise UsageError(f"{path}: not an LCM log ({'empty' if not head else 'no LCM event at its start'})")
     try:
         yield from lcm.EventLog(path, "r")
     except (IOError, ValueError) as e:

@@ -19,7 +19,7 @@ from typing import TextIO
 from softarm.bench import report
 from softarm.bench import output as bench_output
 from softarm.bench.markdown_sections import update_section_file
-from softarm.commandline import UsageError
+from softarm.commandline import UsageError, fail
 
 TICK_SIZES = (1, 2, 5, 8, 16, 32, 64, 128)
 TICK_TARGET_NS = 2000.0  # SPEC 9: median tick at n = 5 on one core
@@ -120,6 +120,5 @@ def run_from_args(args: argparse.Namespace) -> int:
     try:
         run(args.build_dir, bench_output.resolve(args), args.quick)
     except (report.BenchError, UsageError) as e:
-        print(f"softarm bench: {e}", file=sys.stderr)
-        return 2
+        return fail(str(e), program="softarm bench")
     return 0

@@ -47,7 +47,7 @@ import numpy as np
 
 from softarm.bench import output as bench_output
 from softarm.bench.markdown_sections import update_section_file
-from softarm.commandline import UsageError
+from softarm.commandline import UsageError, fail
 
 SECTION = "daemon"
 DAEMON_PRIORITY = 80  # what config/softarm-controller.service runs it at
@@ -502,8 +502,7 @@ def run_from_args(args: argparse.Namespace) -> int:
         section = run_report(args.build_dir, bench_output.resolve(args), args.quick,
                              getattr(args, "duration", None))
     except (BenchError, UsageError) as e:
-        print(f"softarm bench --daemon: {e}", file=sys.stderr)
-        return 2
+        return fail(str(e), program="softarm bench --daemon")
     print(section)
     return 0
 

@@ -29,7 +29,7 @@ import numpy as np
 
 from softarm.bench import output as bench_output
 from softarm.bench.markdown_sections import update_section_file
-from softarm.commandline import UsageError
+from softarm.commandline import UsageError, fail
 
 SECTION = "model"
 BENCH_BINARY = "softarm_bench"
@@ -503,8 +503,7 @@ def run_from_args(args: argparse.Namespace) -> int:
     try:
         section = run_report(args.build_dir, bench_output.resolve(args), args.filter, args.quick)
     except (BenchError, UsageError) as e:
-        print(f"softarm bench: {e}", file=sys.stderr)
-        return 2
+        return fail(str(e), program="softarm bench")
     print(section)
     return 0
 

@@ -28,7 +28,6 @@ import select
 import socket
 import struct
 import subprocess
-import sys
 import tempfile
 import threading
 import time
@@ -39,7 +38,7 @@ import numpy as np
 
 from softarm.bench import output as bench_output
 from softarm.bench.markdown_sections import update_section_file
-from softarm.commandline import UsageError
+from softarm.commandline import UsageError, fail
 
 SECTION = "valves"
 CHAMBERS = 10
@@ -340,7 +339,6 @@ def run_from_args(args: argparse.Namespace) -> int:
     try:
         section = run_report(args.build_dir, bench_output.resolve(args), args.quick)
     except (BenchError, UsageError) as e:
-        print(f"softarm bench --valves: {e}", file=sys.stderr)
-        return 2
+        return fail(str(e), program="softarm bench --valves")
     print(section)
     return 0

@@ -24,6 +24,8 @@ import sys
 import time
 from pathlib import Path
 
+from softarm.commandline import fail
+
 __all__ = ["COMMANDS", "add_subcommands", "run"]
 
 COMMANDS = ("task", "status")
@@ -92,8 +94,7 @@ def add_subcommands(sub) -> None:
 
 
 def _fail(code: int, message: str) -> int:
-    print(f"softarm: {message}", file=sys.stderr)
-    return code
+    return fail(message, code)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -36,8 +36,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _fail(code: int, message: str) -> int:
-    print(f"softarm commission: {message}", file=sys.stderr)
-    return code
+    from softarm.commandline import fail
+
+    return fail(message, code, program="softarm commission")
 
 
 def run_from_args(args: argparse.Namespace) -> int:

@@ -17,6 +17,8 @@ import threading
 from pathlib import Path
 from typing import Dict, Optional
 
+from softarm.commandline import fail
+
 __all__ = ["LISTENING", "add_arguments", "listening_port", "run_from_args"]
 
 LISTENING = "listening on"   # the start-up line contains this, then host:port
@@ -129,8 +131,7 @@ def run_from_args(args: argparse.Namespace) -> int:
         for fault in faults:
             emulator.check_fault(fault)
     except (_Bad, FaultError, ProfileError, ValueError, TypeError) as e:
-        print(f"softarm emulate-valves: {e}", file=sys.stderr)
-        return 2
+        return fail(str(e), program="softarm emulate-valves")
 
     stop = threading.Event()
     previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
@@ -138,8 +139,7 @@ def run_from_args(args: argparse.Namespace) -> int:
         try:
             emulator.start()
         except RuntimeError as e:
-            print(f"softarm emulate-valves: {e}", file=sys.stderr)
-            return 2
+            return fail(str(e), program="softarm emulate-valves")
         for fault in faults:
             emulator.schedule(fault)
         print(f"softarm emulate-valves: {profile} terminal, {emulator.map.valves} valves, "

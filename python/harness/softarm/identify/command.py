@@ -64,8 +64,9 @@ def _default_config() -> str:
 
 
 def _fail(message: str, code: int = 2) -> int:
-    print(f"softarm identify: error: {message}", file=sys.stderr)
-    return code
+    from softarm.commandline import fail
+
+    return fail(f"error: {message}", code, program="softarm identify")
 
 
 def run_from_args(args: argparse.Namespace) -> int:

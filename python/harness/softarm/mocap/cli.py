@@ -14,7 +14,7 @@ __all__ = ["main"]
 
 
 def main(argv: Optional[List[str]] = None) -> int:
-    from softarm.commandline import ArgumentParser, add_version
+    from softarm.commandline import ArgumentParser, add_version, fail
     from softarm.mocap.bridge import Bridge
     from softarm.mocap.config import MocapConfigError, load_config
 
@@ -26,8 +26,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     try:
         config = load_config(args.config)
     except MocapConfigError as e:
-        print(f"softarm-mocap: error: {e}", file=sys.stderr)
-        return 2
+        return fail(f"error: {e}", program="softarm-mocap")
     bridge = Bridge(config, args.lcm_url)
     bridge.install_signal_handlers()
     return bridge.run()

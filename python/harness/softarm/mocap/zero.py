@@ -31,7 +31,6 @@ import json
 import math
 import re
 import shutil
-import sys
 import time
 from datetime import datetime, timezone
 from pathlib import Path
@@ -136,8 +135,9 @@ def _collect(config: MocapConfig, url: str, duration: float):
 
 def run_from_args(args: argparse.Namespace) -> int:
     def fail(message: str, code: int) -> int:
-        print(f"softarm mocap-zero: error: {message}", file=sys.stderr)
-        return code
+        from softarm.commandline import fail as one_line
+
+        return one_line(f"error: {message}", code, program="softarm mocap-zero")
 
     try:
         config = load_config(args.config)

@@ -12,7 +12,6 @@ from __future__ import annotations
 import argparse
 import getpass
 import socket
-import sys
 import time
 
 __all__ = ["REPEATS", "add_arguments", "make_message", "run_from_args", "send"]
@@ -67,8 +66,9 @@ def run_from_args(args: argparse.Namespace) -> int:
     try:
         message = send(args.reset, url, channel)
     except (OSError, RuntimeError) as e:   # the lcm module raises RuntimeError on a bad URL
-        print(f"softarm estop: cannot publish on {url}: {e}", file=sys.stderr)
-        return 2
+        from softarm.commandline import fail
+
+        return fail(f"cannot publish on {url}: {e}", program="softarm estop")
     what = "RESET" if args.reset else "STOP"
     print(f"softarm estop: sent {what} on {channel} ({REPEATS} times) via {url}, source "
           f"{message.source}, utime {message.utime}")
