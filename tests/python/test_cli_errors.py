@@ -73,13 +73,14 @@ def curvature_log(tmp_path_factory):
 
     def short(doc):
         doc.update(duration=2.0, acceptance={})
-        doc["metrics"] = {"window": [0.5, 2.0]}
+        doc["metrics"] = {"window": [0.5, 1.5]}
         doc["runs"] = doc["runs"][:1]
 
     path = scenario_copy(tmp, "curvature_tracking", short)
     done = softarm_cli("run", path, "--no-plots", "--out", tmp / "run", timeout=600)
     assert done.returncode in (0, 1), done.stderr[-3000:]
-    logs = [p for p in (tmp / "run").rglob("*.lcmlog") if not p.name.endswith(".plant.lcmlog")]
+    logs = list((tmp / "run").rglob("curvature_tracking-*.lcmlog"))  # the bus log (not .plant, not tasks)
+    logs = [p for p in logs if not p.name.endswith(".plant.lcmlog")]
     assert logs, list((tmp / "run").rglob("*"))
     return logs[0]
 
@@ -109,6 +110,13 @@ def test_plot_of_a_log_without_the_daemon(tmp_path):
 def test_plot_surface_of_a_curvature_log(curvature_log, tmp_path):
     one_line_exit_2(softarm_cli("plot", curvature_log, "--experiment", "surface", "--out", tmp_path / "plots"),
                     "IMPEDANCE")
+
+
+def test_plot_of_the_run_directory_reads_its_bus_log_only(curvature_log, tmp_path):
+    # The harness's tasks.lcmlog (the plant's input) sits beside the bus log; it is no run.
+    done = softarm_cli("plot", curvature_log.parent, "--out", tmp_path / "plots")
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert (tmp_path / "plots" / "metrics.json").is_file()
 
 
 def test_plot_of_a_missing_path(tmp_path):

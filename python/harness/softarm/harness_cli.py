@@ -154,7 +154,8 @@ def _logs_in(path: Path) -> List[Path]:
     if path.is_file():
         return [path]
     logs = sorted(path.glob("*.lcmlog")) or sorted(path.glob("*/*.lcmlog"))
-    logs = [p for p in logs if not p.name.endswith(".plant.lcmlog")]  # read with their bus log
+    # .plant logs are read with their bus log; tasks.lcmlog is the harness's input to the plant.
+    logs = [p for p in logs if not p.name.endswith(".plant.lcmlog") and p.name != "tasks.lcmlog"]
     if not logs:
         raise FileNotFoundError(f"no .lcmlog in {path} (nor in its subdirectories)")
     return logs
