@@ -15,6 +15,8 @@ import sys
 from pathlib import Path
 from typing import List
 
+from softarm.commandline import UsageError, check_writable, fail
+
 __all__ = ["COMMANDS", "add_subcommands", "run"]
 
 COMMANDS = ("demo", "run", "plot", "spy")
@@ -66,8 +68,7 @@ def _common(p: argparse.ArgumentParser) -> None:
 
 
 def _fail(code: int, message: str) -> int:
-    print(f"softarm: {message}", file=sys.stderr)
-    return code
+    return fail(message, code)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -86,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         with interrupt.handling():
             return _dispatch(args)
-    except (ScenarioError, MissingBinary, FileNotFoundError) as e:
+    except (ScenarioError, MissingBinary, FileNotFoundError, UsageError) as e:
         return _fail(2, str(e))
     except HardwareRefused as e:
         return _fail(4, f"refused: {e}")
@@ -100,6 +101,8 @@ def run(args: argparse.Namespace) -> int:
 
 def _dispatch(args: argparse.Namespace) -> int:
     from softarm import interrupt
+
+    check_writable(args.out, directory=True)  # demo, run, plot: before the runs
 
     if args.command == "demo":
         from softarm.demo import run_demo
@@ -151,7 +154,8 @@ def _logs_in(path: Path) -> List[Path]:
     if path.is_file():
         return [path]
     logs = sorted(path.glob("*.lcmlog")) or sorted(path.glob("*/*.lcmlog"))
-    logs = [p for p in logs if not p.name.endswith(".plant.lcmlog")]  # read with their bus log
+    # .plant logs are read with their bus log; tasks.lcmlog is the harness's input to the plant.
+    logs = [p for p in logs if not p.name.endswith(".plant.lcmlog") and p.name != "tasks.lcmlog"]
     if not logs:
         raise FileNotFoundError(f"no .lcmlog in {path} (nor in its subdirectories)")
     return logs

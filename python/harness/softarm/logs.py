@@ -18,6 +18,8 @@ from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
+from softarm.commandline import UsageError
+
 __all__ = ["RunLog", "Transition", "clock_tasks", "plant_log_beside", "read_log", "STATE_NAMES",
            "TASK_MODE_NAMES"]
 
@@ -170,7 +172,7 @@ def read_log(path: "os.PathLike[str] | str", plant_log: "os.PathLike[str] | str 
     if not ground_truth:
         return _estimate_log(path, counts, statuses, valves, tasks)
     if not states:
-        raise ValueError(f"{path}: no SOFTARM_PLANT_STATE in the log (was the plant running?)")
+        raise UsageError(f"{path}: no SOFTARM_PLANT_STATE in the log (was the plant running?)")
     n = states[0].num_segments
 
     # Ground truth: a plant state per period, once (the logger hears each once;
@@ -245,7 +247,7 @@ def _estimate_log(path: str, counts: Counter, statuses: list, valves: list, task
     """A real arm's log: no plant states; the daemon's statuses are the record.
     The run starts with the first status (the arm was there before the log)."""
     if not statuses:
-        raise ValueError(f"{path}: no SOFTARM_STATUS in the log (was a daemon running on that bus?)")
+        raise UsageError(f"{path}: no SOFTARM_STATUS in the log (was a daemon running on that bus?)")
     statuses = sorted(statuses, key=lambda st: st.utime)
     n = statuses[0].num_segments
     utime0, utime_end = int(statuses[0].utime), int(statuses[-1].utime)
@@ -277,12 +279,19 @@ def _estimate_log(path: str, counts: Counter, statuses: list, valves: list, task
         missing_plant_states=0, plant_log=None, utime0=utime0, ground_truth=False)
 
 
+_LCM_SYNC = bytes.fromhex("EDA1DA01")  # every LCM log event begins with it (lcm/eventlog.c)
+
+
 def _events(path: str):
     """The log's events; a torn last event (a log cut mid-write) ends the
     iteration with a clear error rather than a partial message."""
     import lcm
 
+    with open(path, "rb") as f:
+        head = f.read(4)
+    if head != _LCM_SYNC:  # a config, a CSV, an empty file: say so rather than "torn"
+        raise UsageError(f"{path}: not an LCM log ({'empty' if not head else 'no LCM event at its start'})")
     try:
         yield from lcm.EventLog(path, "r")
     except (IOError, ValueError) as e:
-        raise ValueError(f"{path}: the log is torn or truncated ({e})") from None
+        raise UsageError(f"{path}: the log is torn or truncated ({e})") from None
