@@ -21,15 +21,15 @@ import numpy as np
 import pytest
 
 from harness_support import require_binaries, scenario_copy
-from softarm.lcmtypes import (contact_sensor_t, controller_status_t, mocap_frame_t, plant_state_t,
-                              recorder_ack_t, sim_clock_t, valve_command_t)
+from softarm.lcmtypes import (contact_sensor_t, controller_startup_t, controller_status_t, mocap_frame_t,
+                              plant_state_t, recorder_ack_t, sim_clock_t, valve_command_t)
 
 # What the run's bus carries (docs/INTERFACES.md); anything else on it is not a softarm type.
 CHANNEL_TYPES = {
     "SOFTARM_STATUS": controller_status_t, "SOFTARM_PLANT_STATE": plant_state_t,
     "SOFTARM_VALVE_CMD": valve_command_t, "SOFTARM_MOCAP": mocap_frame_t,
     "SOFTARM_CONTACT": contact_sensor_t, "SOFTARM_SIM_CLOCK": sim_clock_t,
-    "SOFTARM_RECORDER_ACK": recorder_ack_t,
+    "SOFTARM_RECORDER_ACK": recorder_ack_t, "SOFTARM_CONTROLLER_STARTUP": controller_startup_t,
 }
 N = 5  # segments of config/robot.yaml
 
@@ -205,7 +205,7 @@ def test_mcap_holds_every_message_with_its_utime_and_a_json_schema(run_log, run_
     events, others = reference(run_log)
     assert set(by_channel(events)) == set(CHANNEL_TYPES), "the run's bus as docs/INTERFACES.md has it"
     out, done = run_mcap
-    for channel in others:  # LCM_SELF_TEST, an untyped start-up message: skipped and said so
+    for channel in others:  # LCM_SELF_TEST (not a softarm type): skipped and said so
         assert f"skipped {channel}:" in done.stdout
     heard = defaultdict(list)
     with open(out, "rb") as f:
