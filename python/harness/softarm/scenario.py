@@ -62,7 +62,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 import yaml
 
 __all__ = ["ACCEPTANCE_KEYS", "ConfigSection", "EXPERIMENTS", "Run", "Scenario", "ScenarioError", "TaskSpec",
-           "load_scenario"]
+           "load_scenario", "load_scenario_document", "override_run"]
 
 EXPERIMENTS = ("curvature", "surface", "identification")
 TASK_MODES = ("curvature", "impedance", "pressure", "pressure_pulses", "hold", "idle", "reset_fault")
@@ -294,6 +294,14 @@ def load_scenario(path: "os.PathLike[str] | str") -> Scenario:
         document = yaml.safe_load(text)
     except yaml.YAMLError as e:
         raise ScenarioError(f"{source}: not valid YAML: {e}") from None
+    return load_scenario_document(document, path)
+
+
+def load_scenario_document(document: Any, path: "os.PathLike[str] | str") -> Scenario:
+    """Checks a parsed scenario document as if it were the file at `path` (its config
+    paths are relative to that file's directory; errors name `path`)."""
+    path = Path(path).resolve()
+    source = str(path)
     root = _Section(document, "", source)
     name = root.string("name")
     if not all(c.isalnum() or c in "_-." for c in name):
@@ -549,3 +557,89 @@ def apply_overrides(document: Dict[str, Any], overrides: Dict[str, Tuple[Any, st
             else:
                 node = node[part]
     return out
+
+
+# ---- one run with values replaced (studies: softarm sweep, softarm.closed_loop) -------------
+# The keys a run of the scenario file has itself; a study's dotted path that starts
+# with one of them is written into the run, any other into the scenario's top level.
+_RUN_KEYS = ("seed", "tasks", "plant_surfaces", "controller_overrides", "plant_overrides", "valves")
+_OVERRIDE_MAPS = ("controller_overrides", "plant_overrides")
+# Acceptance checks that compare two or more runs.
+_CROSS_RUN_CHECKS = ("E_reduction", "E_within")
+
+
+def _path_parts(dotted: str) -> List[Any]:
+    """'tasks[0].amplitude' -> ['tasks', 0, 'amplitude']."""
+    parts: List[Any] = []
+    for piece in dotted.split("."):
+        name, _, rest = piece.partition("[")
+        if not name:
+            raise ValueError(f"{dotted!r}: empty key")
+        parts.append(name)
+        while rest:
+            index, close, rest = rest.partition("]")
+            if not close or not index.isdigit() or (rest and not rest.startswith("[")):
+                raise ValueError(f"{dotted!r}: bad index in {piece!r} (write tasks[0].amplitude)")
+            parts.append(int(index))
+            rest = rest[1:]
+    return parts
+
+
+def override_run(scenario: Scenario, run: Optional[str], overrides: Dict[str, Any]) -> Scenario:
+    """The scenario reduced to one run (its name; None: the only run, or the first) with
+    values replaced, checked like a file (ScenarioError naming the key).
+
+    Each key of `overrides` is a dotted path as the scenario file spells it, seen from
+    the run: ``seed``, ``tasks[0].amplitude``, ``plant_surfaces``, and
+    ``controller_overrides.<config key>`` / ``plant_overrides.<config key>`` (the config
+    key itself, e.g. ``controller.curvature.integral_gain``, must exist in the config
+    file: that is checked when the run is prepared); a path that is not a run key goes
+    to the scenario's top level (``duration``, ``metrics.window``, ``acceptance...``).
+    Apart from the override maps, the path must exist already: a typo is an error.
+    Acceptance checks that compare runs (E_reduction, E_within) are dropped: the other
+    run is not there."""
+    source = f"{scenario.path} (overridden)"
+    names = [r.name for r in scenario.runs]
+    if run is None:
+        run = names[0]
+    if run not in names:
+        raise ScenarioError(f"{scenario.path}: runs: no run named {run!r} (runs: {', '.join(names)})")
+    document = copy.deepcopy(scenario.document)
+    run_doc = document["runs"][names.index(run)]
+    document["runs"] = [run_doc]
+    # Checks that compare this run with another one need that run: they are dropped.
+    acceptance = document.get("acceptance")
+    if isinstance(acceptance, dict):
+        for key in _CROSS_RUN_CHECKS:
+            acceptance.pop(key, None)
+    for dotted, value in overrides.items():
+        try:
+            parts = _path_parts(str(dotted))
+        except ValueError as e:
+            raise ScenarioError(f"{source}: {e}") from None
+        if parts[0] in _OVERRIDE_MAPS:
+            if len(parts) < 2 or not all(isinstance(p, str) for p in parts[1:]):
+                raise ScenarioError(f"{source}: {dotted}: write {parts[0]}.<dotted config key>")
+            run_doc.setdefault(parts[0], {})
+            if not isinstance(run_doc[parts[0]], dict):
+                raise ScenarioError(f"{source}: runs[{run}].{parts[0]}: must be a map")
+            # The scenario-wide map applies first (scenario._load_run): the run's own entry wins.
+            run_doc[parts[0]][".".join(parts[1:])] = copy.deepcopy(value)
+            continue
+        if parts[0] == "seed" and len(parts) == 1:
+            run_doc["seed"] = value
+            continue
+        node: Any = run_doc if parts[0] in _RUN_KEYS else document
+        for depth, part in enumerate(parts):
+            where = "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in parts[:depth]).lstrip(".")
+            where = where or ("the run" if node is run_doc else "the top level")
+            if isinstance(part, int):
+                if not isinstance(node, list) or not 0 <= part < len(node):
+                    raise ScenarioError(f"{source}: {dotted}: no entry [{part}] under {where}")
+            elif not isinstance(node, dict) or part not in node:
+                raise ScenarioError(f"{source}: {dotted}: no key {part!r} under {where}")
+            if depth == len(parts) - 1:
+                node[part] = copy.deepcopy(value)
+            else:
+                node = node[part]
+    return load_scenario_document(document, scenario.path)
