@@ -13,9 +13,11 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import tempfile
 from pathlib import Path
 from typing import Optional
+
+from softarm.commandline.errors import UsageError
+from softarm.commandline.output import check_writable
 
 __all__ = ["FORMATS", "add_arguments", "export", "run_from_args"]
 
@@ -23,7 +25,7 @@ FORMATS = ("mcap", "csv", "parquet")
 PROG = "softarm export"
 
 
-class ExportError(Exception):
+class ExportError(UsageError):
     """A problem with the command's input: one line, exit 2."""
 
 
@@ -35,34 +37,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", required=True, metavar="PATH", help="the .mcap file, or the tables' directory")
 
 
-def _check_writable_dir(directory: Path, what: str) -> None:
-    """A file can be made in `directory` (tried: permissions alone do not say so for root,
-    nor on a read-only mount)."""
-    if not directory.is_dir():
-        raise ExportError(f"--out {what}: {directory} is not a directory")
-    try:
-        with tempfile.TemporaryFile(dir=directory):
-            pass
-    except OSError as e:
-        raise ExportError(f"--out {what}: cannot write in {directory} ({e.strerror})") from None
-
-
 def check_out(out: Path, fmt: str) -> None:
-    """Raises ExportError unless `out` can take this format's output (nothing is created)."""
-    if fmt == "mcap":
-        if out.is_dir():
-            raise ExportError(f"--out {out}: is a directory (--format mcap writes one file)")
-        if out.exists() and not os.access(out, os.W_OK):
-            raise ExportError(f"--out {out}: is not writable")
-        _check_writable_dir(out.parent if str(out.parent) else Path("."), str(out))
-        return
-    if out.exists():
-        _check_writable_dir(out, str(out))
-        return
-    parent = out.parent
-    while not parent.exists():  # made with its parents: the nearest existing one must be writable
-        parent = parent.parent
-    _check_writable_dir(parent, str(out))
+    """Raises UsageError naming --out unless `out` can take this format's output (nothing
+    is created): mcap writes one file into an existing directory; csv / parquet fill a
+    directory, made with its parents."""
+    if fmt == "mcap" and out.is_dir():
+        raise UsageError(f"--out {out}: is a directory (--format mcap writes one file)")
+    check_writable(out, "--out", directory=fmt != "mcap")
 
 
 def check_log(log: Path) -> None:
@@ -120,7 +101,7 @@ def run_from_args(args: argparse.Namespace) -> int:
         print(f"{PROG}: --format {args.format} needs the Python package {e.name} "
               "(pip install 'softarm[export]')", file=sys.stderr)
         return 2
-    except ExportError as e:
+    except UsageError as e:  # ExportError is one
         print(f"{PROG}: {e}", file=sys.stderr)
         return 2
     except OSError as e:  # a write failing midway (disk full ...)
