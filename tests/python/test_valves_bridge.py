@@ -37,6 +37,7 @@ import pytest
 from softarm.estop_t import estop_t
 from softarm.valve_command_t import valve_command_t
 from softarm.valve_state_t import valve_state_t
+from softarm.valves_startup_t import valves_startup_t
 
 from lcm_netns import LCM_URL, Bus, Processes, build_dir, find_binary, netns  # noqa: F401 (fixture)
 from modbus_reference_server import ReferenceModbusServer, play_vtem
@@ -44,6 +45,7 @@ from modbus_reference_server import ReferenceModbusServer, play_vtem
 N = 4
 VENT = 50.0
 CMD, STATE, ESTOP = "SOFTARM_VALVE_CMD", "SOFTARM_VALVE_STATE", "SOFTARM_ESTOP"
+STARTUP = "SOFTARM_VALVES_STARTUP"
 S = valve_state_t
 CPX_OUT = 40001 + 2
 SLACK = 0.15  # [s] scheduling slack of this shared machine
@@ -109,7 +111,9 @@ class Rig:
         self.procs = Processes(tmp_path)
         self.bus = Bus()
         self.states: List = self.bus.collect(STATE, valve_state_t, with_time=True)
+        self.startups: List = self.bus.collect(STARTUP, valves_startup_t)
         path = write(tmp_path / "valves.yaml", document)
+        self.config_path = Path(path)
         self.procs.start("valves", [bridge_binary(), "--config", path], extra_env=env)
 
     def alive(self) -> bool:
@@ -226,6 +230,23 @@ def test_commands_reach_the_registers_and_timeout_vents(rig_factory):
     assert list(s.actual) == pytest.approx([70.0, 70.1, 70.2, 70.3])
     c = counters(s)
     assert c["command_timeouts"] == 1 and c["rejected_size"] == 0
+
+
+def test_startup_message_says_which_bridge_drives_which_terminal(rig_factory):
+    import os
+    import socket
+
+    from softarm import __version__
+
+    rig = rig_factory()
+    assert rig.wait(lambda: bool(rig.startups) and rig.running()), rig.describe()
+    assert len(rig.startups) == 1
+    m = rig.startups[0]
+    assert (m.profile, m.terminal, m.unit_id, m.num_chambers) == ("festo_cpx", f"127.0.0.1:{rig.server.port}", 1, N)
+    assert m.rate == pytest.approx(config(rig.server.port)["terminal"]["rate"])
+    assert m.version == __version__ and m.config_path == str(rig.config_path.resolve())
+    assert m.pid == rig.procs.procs["valves"].pid and m.host == socket.gethostname()
+    assert abs(m.utime / 1e6 - time.time()) < 60.0 and os.path.isabs(m.config_path)
 
 
 # ---- e-stop ----------------------------------------------------------------------------------

@@ -2,11 +2,10 @@
 
 #include <unistd.h>
 
-#include <climits>
-#include <filesystem>
 #include <softarm/controller_startup_t.hpp>
 
 #include "common/clock.hpp"
+#include "common/process_identity.hpp"
 #include "softarm/commissioning.hpp"
 #include "softarm_version.hpp"
 
@@ -17,15 +16,12 @@ std::vector<uint8_t> encodeStartupMessage(const DaemonConfig& config, const std:
   softarm::controller_startup_t m;
   m.utime = apps::realtimeUs();
   m.version = SOFTARM_VERSION;
-  std::error_code ec;
-  const std::filesystem::path absolute = std::filesystem::absolute(config_path, ec);
-  m.config_path = ec ? config_path : absolute.lexically_normal().string();
+  m.config_path = apps::absoluteConfigPath(config_path);
   m.config_hash = softarm::configHash(config_path);
   m.rate = config.controller.rate;
   m.clock_mode = clock == ClockMode::kSim ? "sim" : "wall";
   m.pid = static_cast<int32_t>(::getpid());
-  char host[HOST_NAME_MAX + 1] = {};
-  m.host = ::gethostname(host, sizeof host) == 0 ? host : "";
+  m.host = apps::hostName();
   std::vector<uint8_t> bytes(static_cast<size_t>(m.getEncodedSize()));
   m.encode(bytes.data(), 0, static_cast<int>(bytes.size()));
   return bytes;

@@ -74,8 +74,8 @@ void BridgeLoop::sleepUntil(int64_t deadline_ns, const volatile std::sig_atomic_
   } while (rc == EINTR && (stop == nullptr || !*stop));
 }
 
-void BridgeLoop::run(const volatile std::sig_atomic_t* stop) {
-  bus_.warmUp(config_.lcm.channel_prefix + "VALVES_STARTUP", {0}, 200);
+void BridgeLoop::run(const volatile std::sig_atomic_t* stop, const std::vector<uint8_t>& startup_message) {
+  bus_.warmUp(config_.lcm.channel_prefix + "VALVES_STARTUP", startup_message, 200);
   allocations_base_ = probe_.count();
   int64_t deadline = monotonicNs();
   next_watchdog_ns_ = deadline;

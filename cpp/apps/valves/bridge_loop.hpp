@@ -43,8 +43,10 @@ class BridgeLoop {
   BridgeLoop(const ValvesConfig& config, apps::LcmBus& bus, apps::SdNotifier& notifier);
   ~BridgeLoop();
 
-  // Runs until *stop; throws StartupError if the terminal's first start-up fails.
-  void run(const volatile std::sig_atomic_t* stop);
+  // Publishes startup_message on <prefix>VALVES_STARTUP (valves_startup_t,
+  // which also warms LCM up), then runs until *stop; throws StartupError if
+  // the terminal's first start-up fails.
+  void run(const volatile std::sig_atomic_t* stop, const std::vector<uint8_t>& startup_message);
   // Vent, then the profile's shut-down sequence (bounded by its own times).
   void shutdown();
 

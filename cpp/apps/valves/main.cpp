@@ -23,6 +23,7 @@
 #include "common/parse_command_line.hpp"
 #include "common/sd_notify.hpp"
 #include "softarm/config_error.hpp"
+#include "startup_message.hpp"
 #include "valves_config.hpp"
 
 namespace {
@@ -83,7 +84,7 @@ int main(int argc, char** argv) {
                  config.lcm.channel_prefix.c_str());
     notifier.notify("READY=1\nSTATUS=running");
     try {
-      loop->run(&g_stop);
+      loop->run(&g_stop, encodeStartupMessage(config, config_path));
     } catch (const StartupError& e) {
       notifier.notify("STOPPING=1");
       return fail(1, e.what());

@@ -28,6 +28,7 @@ from softarm.task_command_t import task_command_t
 from softarm.terminal_pressures_t import terminal_pressures_t
 from softarm.valve_command_t import valve_command_t
 from softarm.valve_state_t import valve_state_t
+from softarm.valves_startup_t import valves_startup_t
 
 import softarm as _package
 
@@ -37,7 +38,7 @@ import softarm as _package
 for _type in (contact_sensor_t, contact_transition_t, controller_startup_t, controller_status_t,
               estop_t, input_channel_status_t, mocap_body_t, mocap_bridge_status_t, mocap_frame_t,
               plant_state_t, recorder_ack_t, sim_clock_t, task_command_t, terminal_pressures_t,
-              valve_command_t, valve_state_t):
+              valve_command_t, valve_state_t, valves_startup_t):
     setattr(_package, _type.__name__, _type)
 del _type
 
@@ -61,4 +62,5 @@ __all__ = [
     "terminal_pressures_t",
     "valve_command_t",
     "valve_state_t",
+    "valves_startup_t",
 ]
