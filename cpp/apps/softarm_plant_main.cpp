@@ -3,11 +3,13 @@
 //   softarm-plant --config FILE --clock wall|sim|offline [--lcm-url URL]
 //                 [--duration S] [--seed N] [--log FILE.lcmlog] [--csv FILE.csv]
 //                 [--pressures FILE.csv] [--expect-segments N] [--channel-prefix P]
-//                 [--tasks FILE.lcmlog] [--recorder]
+//                 [--tasks FILE.lcmlog] [--recorder [--recorder-window W]]
 //
 // sim mode: --tasks carries a scenario's task schedule into the lockstep (see
-// plant_clock_modes.hpp); --recorder waits for softarm-recorder's ack of every
-// clock, so the bus log of the run is complete.
+// plant_clock_modes.hpp); --recorder waits for softarm-recorder's acks, so the
+// bus log of the run is complete: clock k goes out once clock k - W is
+// acknowledged (--recorder-window W, default 0: every clock before the next;
+// give softarm-recorder --ack-every N with N <= W).
 // offline needs --pressures (time + 2n chamber pressures per row, held until
 // the next row) and --log and/or --csv. --expect-segments N: the segment count
 // of the controller's config; a plant config with another count is refused at
@@ -75,7 +77,12 @@ int main(int argc, char** argv) {
   app.add_option("--tasks", tasks_path,
                  "sim: LCM log of task_command_t events at their scenario times; each rides in the "
                  "sim clock of its tick");
-  app.add_flag("--recorder", recorder, "sim: wait for softarm-recorder's ack of every clock");
+  app.add_flag("--recorder", recorder, "sim: wait for softarm-recorder's acks (pace the lockstep to the record)");
+  int64_t recorder_window = 0;
+  app.add_option("--recorder-window", recorder_window,
+                 "sim with --recorder: ticks the plant may run ahead of the recorder's last ack "
+                 "(0: wait for the ack of every clock)")
+      ->check(CLI::NonNegativeNumber);
   if (const auto code = softarm::apps::parseCommandLine(app, "softarm-plant", argc, argv)) return *code;
 
   softarm::plant::PlantConfig config;
@@ -114,6 +121,7 @@ int main(int argc, char** argv) {
   if (clock != "sim" && (!tasks_path.empty() || recorder)) {
     return fail(2, "--tasks and --recorder are for --clock sim only");
   }
+  if (recorder_window != 0 && !recorder) return fail(2, "--recorder-window needs --recorder");
 
   // SIGINT/SIGTERM only set a flag. In the LCM modes they stay blocked except
   // inside the waits (ppoll), so the flag is seen without races.
@@ -126,6 +134,7 @@ int main(int argc, char** argv) {
   options.duration_ns = duration_ns;
   options.lcm_url = config.lcm.url;
   options.recorder = recorder;
+  options.recorder_window = recorder_window;
   if (!tasks_path.empty()) {
     try {
       options.tasks = softarm::plant_app::loadTaskSchedule(

@@ -144,7 +144,7 @@ CONTROLLER = textwrap.dedent(r"""
 """)
 
 
-def run_scenario(tmp, plant_args, controller=None, timeout=60, recorder=None, ack=True):
+def run_scenario(tmp, plant_args, controller=None, timeout=60, recorder=None, ack=True, recorder_args=""):
     """Logger, optional controller, then the plant, in one private namespace.
     recorder: the softarm-recorder binary instead of Debian's lcm-logger; with
     ack, in the lockstep (give the plant --recorder). lcm-logger 1.3.1 drops
@@ -162,7 +162,8 @@ def run_scenario(tmp, plant_args, controller=None, timeout=60, recorder=None, ac
         ctl = (f"{sys.executable} {tmp}/controller.py '{URL}' {tmp}/controller.json {tmp}/ready "
                f"{N} {chambers} {stop_after} {mode} 2>{tmp}/controller.err & CTL=$!\n"
                f"for i in $(seq 200); do [ -f {tmp}/ready ] && break; sleep 0.05; done\n")
-    logger = (f"$RT {recorder} {'--ack' if ack else ''} --lcm-url='{URL}' --output {tmp}/logger.lcmlog"
+    logger = (f"$RT {recorder} {'--ack' if ack else ''} {recorder_args} --lcm-url='{URL}' "
+              f"--output {tmp}/logger.lcmlog"
               if recorder is not None else f"$RT lcm-logger -q --lcm-url='{URL}' {tmp}/logger.lcmlog")
     script = textwrap.dedent(f"""\
         ip link set lo up && ip route add 224.0.0.0/4 dev lo || exit 90
@@ -295,6 +296,54 @@ def per_channel(events):
     for channel, data in events:
         out.setdefault(channel, []).append(data)
     return out
+
+
+def test_a_recorder_window_paces_the_lockstep_and_keeps_the_log_complete(tmp_path, plant_binary, netns):
+    """--recorder-window W: clock k goes out only once the recorder acknowledged
+    clock k - W (it acks every 4th, re-sent ones and the last): the bus log is
+    still complete, and the acks are a fraction of the clocks."""
+    tmp = tmp_path / "w"
+    tmp.mkdir()
+    config = write_config(tmp / "plant.yaml")
+    window, every, ticks = 8, 4, 500
+    rc, err, _ = run_scenario(tmp, [plant_binary, "--config", config, "--clock", "sim", "--lcm-url", f"'{URL}'",
+                                    "--duration", 0.5, "--seed", 7, "--log", tmp / "plant.lcmlog", "--recorder",
+                                    "--recorder-window", window],
+                              controller=(2 * N, -1, "sim"), recorder=plant_binary.parent / "softarm-recorder",
+                              recorder_args=f"--ack-every {every}")
+    assert rc == 0, err
+    log = [(e.channel, e.data) for e in lcm.EventLog(str(tmp / "logger.lcmlog"), "r")]
+    own = dedupe_clocks([(c, d) for c, d, _ in read_log(tmp / "plant.lcmlog")])
+    heard = dedupe_clocks([(c, d) for c, d in log if c not in ("LCM_SELF_TEST", "SOFTARM_RECORDER_ACK")])
+    assert per_channel(own) == per_channel(heard)
+    assert sorted({sim_clock_t.decode(d).seq for c, d in heard if c == "SOFTARM_SIM_CLOCK"}) == list(range(ticks))
+    # The recorder hears its own acks where it sent them: before every clock k
+    # there is an ack of k - W or later (the plant waited for it).
+    from softarm.recorder_ack_t import recorder_ack_t
+
+    acked, acks, sent = -1, 0, set()
+    for channel, data in log:
+        if channel == "SOFTARM_RECORDER_ACK":
+            acked = max(acked, recorder_ack_t.decode(data).seq)
+            acks += 1
+        elif channel == "SOFTARM_SIM_CLOCK":
+            k = sim_clock_t.decode(data).seq
+            if k not in sent:  # a re-send goes out while the answer (maybe the ack) is missing
+                sent.add(k)
+                assert acked >= k - window, (k, acked)
+    assert acked == ticks - 1  # the last clock too: the plant ends once it is recorded
+    assert acks <= ticks // every + 20  # every 4th, the last, a few re-sent or quiet ones
+
+
+def test_a_windowed_plant_without_a_recorder_says_so(tmp_path, plant_binary, netns):
+    config = write_config(tmp_path / "plant.yaml", sim={"reply_timeout": 0.3, "startup_timeout": 0.5})
+    rc, err, seconds = run_scenario(tmp_path / "r", [plant_binary, "--config", config, "--clock", "sim",
+                                                     "--lcm-url", f"'{URL}'", "--recorder", "--recorder-window", 8],
+                                    controller=(2 * N, -1, "sim"))
+    assert rc == 3
+    # Ticks 0..7 need no ack yet; tick 8 needs the ack of clock 0, which never comes.
+    assert "no SOFTARM_RECORDER_ACK for seq 0 within 0.3 s" in err and "softarm-recorder" in err
+    assert seconds < 3.0
 
 
 def test_lockstep_runs_are_bit_identical(tmp_path, plant_binary, netns):

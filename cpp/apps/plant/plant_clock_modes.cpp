@@ -250,6 +250,45 @@ class AckListener {
   int64_t acked_ = -1;
 };
 
+enum class WaitResult { kAnswered, kStopped, kTimedOut, kFailed };
+
+// Waits (bounded by `timeout` wall seconds) until answered(), re-sending the
+// clock every `resend_every` ns meanwhile (re-sends are transport: not logged).
+// A wrong-sized command or a stop signal ends the wait too (the caller looks).
+template <class Answered>
+WaitResult awaitAnswer(lcm::LCM& lcm, MessageSink& out, const softarm::sim_clock_t& clock,
+                       const Answered& answered, double timeout, int64_t resend_every,
+                       const ClockOptions& options, const ValveListener& listener) {
+  const int64_t start = monotonicNs();
+  const int64_t deadline = start + std::llround(timeout * 1e9);
+  int64_t next_resend = start + resend_every;
+  while (!answered()) {
+    if (g_stop || listener.wrongSize() != 0) return WaitResult::kStopped;
+    const int64_t now = monotonicNs();
+    if (now >= deadline) return WaitResult::kTimedOut;
+    if (now >= next_resend) {
+      out.send(Channel::kSimClock, clock, clock.utime, true, false);
+      next_resend += resend_every;
+    }
+    const int64_t wake = std::min(deadline, next_resend);
+    if (waitAndHandle(lcm, wake - now, options.wait_mask) == Wait::kFailed) {
+      std::fprintf(stderr, "softarm-plant: LCM receive failed on %s\n", options.lcm_url.c_str());
+      return WaitResult::kFailed;
+    }
+  }
+  return WaitResult::kAnswered;
+}
+
+int recorderTimeout(const MessageSink& out, int64_t seq, double timeout, int64_t t_ns,
+                    const ClockOptions& options) {
+  std::fprintf(stderr,
+               "softarm-plant: no %s for seq %" PRId64 " within %.3g s (sim time %.6f s): "
+               "is softarm-recorder running on %s (--recorder)?\n",
+               out.channel(Channel::kRecorderAck).c_str(), seq, timeout, static_cast<double>(t_ns) * 1e-9,
+               options.lcm_url.c_str());
+  return 3;
+}
+
 }  // namespace
 
 int runSimClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const ClockOptions& options) {
@@ -275,6 +314,7 @@ int runSimClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const Cloc
   constexpr int64_t kStartupResendNs = 100000000;
   constexpr int64_t kResendNs = 50000000;
   softarm::sim_clock_t clock{};
+  const int64_t loop_start = monotonicNs();
   pump.publishDue(0);
   pump.publishState(0);
   int64_t k = 0;
@@ -292,42 +332,26 @@ int runSimClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const Cloc
     clock.num_tasks = static_cast<int32_t>(clock.tasks.size());
     out.send(Channel::kSimClock, clock, clock.utime);
     listener.expect(k);
-    const int64_t start = monotonicNs();
     const double timeout = k == 0 ? config.sim.startup_timeout : config.sim.reply_timeout;
-    const int64_t deadline = start + std::llround(timeout * 1e9);
+    // The recorder only paces the lockstep: clock k needs its ack of k - window.
+    const int64_t must_be_acked = k - options.recorder_window;
+    const auto answered = [&] {
+      return listener.received() && (!options.recorder || acks.acked() >= must_be_acked);
+    };
     const int64_t resend_every = k == 0 ? kStartupResendNs : kResendNs;
-    int64_t next_resend = start + resend_every;
-    const auto answered = [&] { return listener.received() && (!options.recorder || acks.acked() >= k); };
-    while (!answered()) {
-      if (g_stop) break;
-      if (listener.wrongSize() != 0) return wrongSizeError(listener, out, n);
-      const int64_t now = monotonicNs();
-      if (now >= deadline) {
-        if (!listener.received()) {
-          std::fprintf(stderr,
-                       "softarm-plant: no %s with seq %" PRId64 " within %.3g s after %s (sim time "
-                       "%.6f s): is a controller running with --clock sim on %s?\n",
-                       out.channel(Channel::kValveCmd).c_str(), k, timeout,
-                       out.channel(Channel::kSimClock).c_str(), static_cast<double>(t_k) * 1e-9,
-                       options.lcm_url.c_str());
-        } else {
-          std::fprintf(stderr,
-                       "softarm-plant: no %s for seq %" PRId64 " within %.3g s (sim time %.6f s): "
-                       "is softarm-recorder running on %s (--recorder)?\n",
-                       out.channel(Channel::kRecorderAck).c_str(), k, timeout,
-                       static_cast<double>(t_k) * 1e-9, options.lcm_url.c_str());
-        }
+    const WaitResult w = awaitAnswer(lcm, out, clock, answered, timeout, resend_every, options, listener);
+    if (w == WaitResult::kFailed) return 3;
+    if (w == WaitResult::kTimedOut) {
+      if (!listener.received()) {
+        std::fprintf(stderr,
+                     "softarm-plant: no %s with seq %" PRId64 " within %.3g s after %s (sim time "
+                     "%.6f s): is a controller running with --clock sim on %s?\n",
+                     out.channel(Channel::kValveCmd).c_str(), k, timeout,
+                     out.channel(Channel::kSimClock).c_str(), static_cast<double>(t_k) * 1e-9,
+                     options.lcm_url.c_str());
         return 3;
       }
-      if (now >= next_resend) {
-        out.send(Channel::kSimClock, clock, clock.utime, true, false);  // a re-send: not logged
-        next_resend += resend_every;
-      }
-      const int64_t wake = std::min(deadline, next_resend);
-      if (waitAndHandle(lcm, wake - now, options.wait_mask) == Wait::kFailed) {
-        std::fprintf(stderr, "softarm-plant: LCM receive failed on %s\n", options.lcm_url.c_str());
-        return 3;
-      }
+      return recorderTimeout(out, must_be_acked, timeout, t_k, options);
     }
     if (listener.wrongSize() != 0) return wrongSizeError(listener, out, n);
     if (g_stop) break;
@@ -340,9 +364,21 @@ int runSimClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const Cloc
     pump.publishDue(t_k + period);
     pump.publishState(k + 1);
   }
+  if (options.recorder && k > 0 && !g_stop) {
+    // The last clocks are in flight to the recorder (up to the window): the
+    // run ends once it has them all (it acknowledges the newest when the bus
+    // goes quiet), so no more than this last tick is unrecorded at exit.
+    const auto recorded = [&] { return acks.acked() >= k - 1; };
+    const double timeout = config.sim.reply_timeout;
+    const WaitResult w = awaitAnswer(lcm, out, clock, recorded, timeout, kResendNs, options, listener);
+    if (w == WaitResult::kFailed) return 3;
+    if (w == WaitResult::kTimedOut) return recorderTimeout(out, k - 1, timeout, (k - 1) * period, options);
+  }
+  const double loop_s = static_cast<double>(monotonicNs() - loop_start) * 1e-9;
   std::fprintf(stderr, "softarm-plant: sim clock stopped at %.6f s after %" PRId64
-                       " ticks (%ld stray commands ignored, %ld non-finite)\n",
-               static_cast<double>(plant.nowNs()) * 1e-9, k, listener.ignored(), listener.nonFinite());
+                       " ticks in %.3f s wall (%ld stray commands ignored, %ld non-finite)\n",
+               static_cast<double>(plant.nowNs()) * 1e-9, k, loop_s, listener.ignored(),
+               listener.nonFinite());
   lcm.unsubscribe(sub);
   if (ack_sub != nullptr) lcm.unsubscribe(ack_sub);
   return 0;

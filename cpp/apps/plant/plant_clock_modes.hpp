@@ -3,7 +3,8 @@
 //   sim     lockstep: for tick k publish <prefix>SIM_CLOCK(seq k, utime t_k,
 //           the scenario's tasks of tick k), wait (bounded) for
 //           <prefix>VALVE_CMD with seq k — and, with a recorder in the
-//           lockstep, for its <prefix>RECORDER_ACK of seq k — apply the command,
+//           lockstep, for its <prefix>RECORDER_ACK of seq k - W (W the
+//           recorder window, 0: seq k itself) — apply the command,
 //           integrate one period, publish the sensor messages due by t_{k+1} and
 //           <prefix>PLANT_STATE(seq k+1). Until the first reply, SIM_CLOCK seq 0 is
 //           re-sent every 100 ms (the controller may subscribe after the plant
@@ -11,6 +12,8 @@
 //           Tasks (--tasks): a task at scenario time t rides in the clock of
 //           tick round(t / period), stamped with that tick's utime, so it acts
 //           at that tick whatever the machine's load (SPEC 4).
+//           With a recorder, the run ends only once it has acknowledged the
+//           last clock, so at most one tick of messages is unrecorded at exit.
 //   wall    real time: integrate period by period as CLOCK_MONOTONIC reaches each
 //           boundary (absolute deadlines; a late period is integrated at once, so
 //           the simulation catches up instead of drifting), apply the newest valve
@@ -49,7 +52,10 @@ struct ClockOptions {
   std::string lcm_url;       // for messages
   sigset_t wait_mask;        // signal mask while waiting (SIGINT/SIGTERM unblocked)
   std::vector<ScheduledTask> tasks;  // sim: by tick, in order
-  bool recorder = false;     // sim: wait for the recorder's ack of every clock
+  bool recorder = false;     // sim: wait for the recorder's acks
+  // sim: clock k goes out once the recorder has acknowledged clock k - window:
+  // at most window + 1 ticks of messages in flight to it (0: lockstep with it).
+  int64_t recorder_window = 0;
 };
 
 // Reads a task schedule: an LCM log whose events are task_command_t, each at

@@ -1,7 +1,12 @@
 // softarm-recorder: records the bus into an LCM log, and in the sim lockstep
-// acknowledges every clock so the plant never runs ahead of the record.
+// acknowledges the clocks it has recorded so the plant never runs ahead of the record.
 //
-//   softarm-recorder --lcm-url URL --output FILE.lcmlog [--ack] [--channel-prefix P]
+//   softarm-recorder --lcm-url URL --output FILE.lcmlog [--ack [--ack-every N]] [--channel-prefix P]
+//
+// --ack-every N: acknowledge the clocks whose seq is a multiple of N (and every
+// re-sent clock, and the newest one once the bus has been quiet for 1 ms), for
+// a plant that keeps up to N or more ticks in flight (softarm-plant
+// --recorder-window W >= N); N = 1 acknowledges every clock.
 //
 // Prints "softarm-recorder: recording" on stderr once subscribed. SIGINT /
 // SIGTERM: handles what is already received, closes the log, exits 0.
@@ -32,6 +37,11 @@ int main(int argc, char** argv) {
   app.add_option("--lcm-url", url, "LCM URL");
   app.add_option("--output", output, "the LCM log to write")->required();
   app.add_flag("--ack", ack, "acknowledge every <prefix>SIM_CLOCK on <prefix>RECORDER_ACK (sim lockstep)");
+  int64_t ack_every = 1;
+  app.add_option("--ack-every", ack_every,
+                 "--ack: acknowledge the clocks whose seq is a multiple of N, each re-sent one, and the "
+                 "newest once the bus is quiet (for softarm-plant --recorder-window >= N)")
+      ->check(CLI::PositiveNumber);
   app.add_option("--channel-prefix", prefix, "channel prefix");
   if (const auto code = softarm::apps::parseCommandLine(app, "softarm-recorder", argc, argv)) return *code;
 
@@ -49,7 +59,7 @@ int main(int argc, char** argv) {
   }
   int code = 0;
   try {
-    softarm::recorder::Recorder recorder(lcm, output, prefix, ack);
+    softarm::recorder::Recorder recorder(lcm, output, prefix, ack, ack_every);
     std::fprintf(stderr, "softarm-recorder: recording %s to %s%s\n", url.c_str(), output.c_str(),
                  ack ? " (acknowledging clocks)" : "");
     const int fd = lcm_get_fileno(lcm);
@@ -61,17 +71,42 @@ int main(int argc, char** argv) {
       return 0;
     };
     int64_t since_flush = 0;
+    const auto counted = [&] {
+      if (++since_flush >= 1000) {
+        recorder.flush();
+        since_flush = 0;
+      }
+    };
+    // A clock waiting for its ack is acknowledged once the bus has been quiet this long.
+    constexpr int64_t kQuietAckNs = 1000000;
+    // Acknowledging a window (--ack-every > 1), the recorder need not answer
+    // at once: it takes what has arrived, then lets the next batch gather for
+    // this long — one wake-up of this thread per batch instead of one per
+    // datagram, on a machine whose cores the lockstep keeps busy.
+    constexpr long kBatchNs = 500000;
+    const bool batch = ack && ack_every > 1;
     while (!g_stop) {
-      const int r = handleReady(100000000);
+      int r = handleReady(recorder.ackPending() ? kQuietAckNs : 100000000);
+      if (r > 0) {
+        counted();
+        int more;
+        while ((more = handleReady(0)) > 0) counted();
+        if (more < 0) r = -1;
+      }
       if (r < 0) {
         std::fprintf(stderr, "softarm-recorder: LCM receive failed\n");
         code = 3;
         break;
       }
-      // Without acks (wall mode) the log is flushed at least every ~100 ms of quiet or 1000 events.
-      if (r == 0 || ++since_flush >= 1000) {
+      if (r == 0) {
+        // Quiet: the newest clock is acknowledged, the log flushed (without
+        // acks, in wall mode, at least every ~100 ms of quiet or 1000 events).
+        recorder.acknowledgePending();
         recorder.flush();
         since_flush = 0;
+      } else if (batch) {
+        const timespec pause{0, kBatchNs};
+        ppoll(nullptr, 0, &pause, &wait_mask);  // a stop signal ends it
       }
     }
     // What the kernel already holds is part of the run: take it before closing.

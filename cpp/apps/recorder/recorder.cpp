@@ -17,10 +17,18 @@ constexpr int kQueueCapacity = 100000;
 
 }  // namespace
 
-Recorder::Recorder(lcm_t* lcm, const std::string& path, const std::string& prefix, bool ack)
-    : lcm_(lcm), clock_channel_(prefix + "SIM_CLOCK"), ack_channel_(prefix + "RECORDER_ACK"), ack_(ack) {
+Recorder::Recorder(lcm_t* lcm, const std::string& path, const std::string& prefix, bool ack,
+                   int64_t ack_every)
+    : lcm_(lcm),
+      clock_channel_(prefix + "SIM_CLOCK"),
+      ack_channel_(prefix + "RECORDER_ACK"),
+      ack_(ack),
+      ack_every_(ack_every < 1 ? 1 : ack_every) {
   log_ = lcm_eventlog_create(path.c_str(), "w");
   if (log_ == nullptr) throw std::runtime_error("cannot create the log " + path + ": " + std::strerror(errno));
+  // A buffer for ~1000 events (the loop flushes every 1000 and on quiet):
+  // one write per flush, not one per few events.
+  std::setvbuf(log_->f, nullptr, _IOFBF, 1 << 18);
   subscription_ = lcm_subscribe(lcm_, ".*", &Recorder::onMessage, this);
   if (subscription_ == nullptr) {
     lcm_eventlog_destroy(log_);
@@ -52,23 +60,40 @@ void Recorder::record(const lcm_recv_buf_t* rbuf, const char* channel) {
     return;
   }
   ++events_;
-  if (ack_ && clock_channel_ == channel) acknowledge(rbuf);
+  if (ack_ && clock_channel_ == channel) onClock(rbuf);
 }
 
 // A message on the clock channel that is not a sim_clock_t is recorded but
 // not acknowledged.
-void Recorder::acknowledge(const lcm_recv_buf_t* rbuf) {
+void Recorder::onClock(const lcm_recv_buf_t* rbuf) {
   const int size = static_cast<int>(rbuf->data_size);
   try {
     if (clock_.decode(rbuf->data, 0, size) != size) return;
   } catch (...) {
     return;  // a count the generated decoder refused
   }
+  if (clock_.seq <= pending_seq_) {
+    // A re-sent clock: the plant got no answer to it, maybe for want of an
+    // ack (lost, or not due yet). Everything up to the newest clock is
+    // recorded: say so at once.
+    acknowledge(pending_seq_, pending_utime_);
+    return;
+  }
+  pending_seq_ = clock_.seq;
+  pending_utime_ = clock_.utime;
+  if (pending_seq_ % ack_every_ == 0) acknowledge(pending_seq_, pending_utime_);
+}
+
+void Recorder::acknowledgePending() {
+  if (ack_ && ackPending()) acknowledge(pending_seq_, pending_utime_);
+}
+
+void Recorder::acknowledge(int64_t seq, int64_t utime) {
   // Received and written to the log (its stdio buffer: flushed on quiet, every
   // 1000 events and at exit) — out of the socket, so nothing can overflow.
   softarm::recorder_ack_t ack{};
-  ack.utime = clock_.utime;
-  ack.seq = clock_.seq;
+  ack.utime = utime;
+  ack.seq = seq;
   ack.events = events_;
   uint8_t buffer[64];
   const int ack_size = ack.getEncodedSize();
@@ -78,6 +103,7 @@ void Recorder::acknowledge(const lcm_recv_buf_t* rbuf) {
     failed_ = true;
     return;
   }
+  acked_seq_ = seq;
   ++acks_;
 }
 
