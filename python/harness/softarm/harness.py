@@ -11,8 +11,10 @@ For each run of a scenario (softarm.scenario), in a directory of its own:
 3. sim clock: everything is in the lockstep. The scenario's tasks go to the
    plant as a schedule (--tasks): each rides in the SOFTARM_SIM_CLOCK of its
    tick, round(t / period), whatever this process's speed; the recorder is
-   softarm-recorder, which acknowledges every clock it has written, and the
-   plant waits for that (--recorder), so the bus log is complete. Wall clock:
+   softarm-recorder, which acknowledges the clocks it has written, and the
+   plant runs at most a window ahead of that (--recorder, --recorder-window),
+   so the bus log is complete; the harness follows the run in that log, off
+   the bus (every process on the group receives every datagram). Wall clock:
    the tasks go out on SOFTARM_TASK at their times through softarm.client
    (stamped with the realtime clock, re-sent with the same id if lost; a task
    the daemon refuses is reported with its reason), not before the controller
@@ -39,6 +41,7 @@ import os
 import select
 import shutil
 import signal
+import struct
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -95,19 +98,18 @@ class ScenarioResult:
 
 
 class _Monitor:
-    """The harness's own LCM side: the run's clock, the daemon's status, the task channel."""
+    """The harness's view of the run: its clock, the daemon's status, the valve bridge.
 
-    def __init__(self, url: str, clock: str, valves: bool = False):
-        import lcm
+    Wall clock: on the bus (LCM). Sim clock (follow: the recorder's log): off the
+    bus — every member of the multicast group receives every datagram of the
+    lockstep, ~5 per tick, and a Python listener among them cost the lockstep
+    more CPU than the daemon's control law (docs/TIME.md). The recorder's log
+    holds the same messages once the recorder has them: the run's time is the
+    newest clock it acknowledged, the statuses are read as the log grows."""
 
-        from softarm.controller_status_t import controller_status_t
-        from softarm.sim_clock_t import sim_clock_t
-
-        self.lcm = lcm.LCM(url)
+    def __init__(self, url: str, clock: str, valves: bool = False, follow: Optional[Path] = None):
         self.clock = clock
-        self.sim_utime: Optional[int] = None
-        self.clock_tasks: List[Any] = []  # tasks seen riding in sim clocks (once per seq)
-        self._last_seq = -1
+        self.sim_utime: Optional[int] = None  # sim: the newest clock the recorder acknowledged
         self.utime0 = 0  # the run's start on its clock [µs] (wall: set when the plant starts)
         self.status = None
         self.statuses = 0
@@ -116,43 +118,59 @@ class _Monitor:
         self.wall_start: Optional[float] = None
         self.valve_state = None  # the bridge's last SOFTARM_VALVE_STATE (runs through the valve chain)
         self.valve_states = 0
+        self.lcm = None
+        self._subs: List[Any] = []
+        self._tail = _LogTail(follow) if follow is not None else None
+        if self._tail is not None:
+            return
+        import lcm
 
-        def on_status(_channel, data):
-            s = controller_status_t.decode(data)
-            self.status = s
-            self.statuses += 1
-            for tr in s.transitions:
-                key = (tr.utime, tr.from_state, tr.to_state, tr.reason)
-                if key not in self.transitions:
-                    self.transitions[key] = tr
-                    self.new_transitions.append(tr)
-
-        def on_clock(_channel, data):
-            c = sim_clock_t.decode(data)
-            self.sim_utime = c.utime
-            if c.seq > self._last_seq:
-                self._last_seq = c.seq
-                self.clock_tasks.extend(c.tasks)
-
-        def on_valve_state(_channel, data):
-            from softarm.valve_state_t import valve_state_t
-
-            self.valve_state = valve_state_t.decode(data)
-            self.valve_states += 1
-
-        self._subs = [self.lcm.subscribe("SOFTARM_STATUS", on_status)]
-        if clock == "sim":
-            self._subs.append(self.lcm.subscribe("SOFTARM_SIM_CLOCK", on_clock))
+        self.lcm = lcm.LCM(url)
+        self._subs = [self.lcm.subscribe("SOFTARM_STATUS", lambda _c, data: self._on_status(data))]
         if valves:
-            self._subs.append(self.lcm.subscribe("SOFTARM_VALVE_STATE", on_valve_state))
+            self._subs.append(self.lcm.subscribe("SOFTARM_VALVE_STATE", lambda _c, data: self._on_valve_state(data)))
+
+    def _on_status(self, data: bytes) -> None:
+        from softarm.controller_status_t import controller_status_t
+
+        s = controller_status_t.decode(data)
+        self.status = s
+        self.statuses += 1
+        for tr in s.transitions:
+            key = (tr.utime, tr.from_state, tr.to_state, tr.reason)
+            if key not in self.transitions:
+                self.transitions[key] = tr
+                self.new_transitions.append(tr)
+
+    def _on_ack(self, data: bytes) -> None:
+        from softarm.recorder_ack_t import recorder_ack_t
+
+        utime = recorder_ack_t.decode(data).utime
+        if self.sim_utime is None or utime > self.sim_utime:
+            self.sim_utime = utime
+
+    def _on_valve_state(self, data: bytes) -> None:
+        from softarm.valve_state_t import valve_state_t
+
+        self.valve_state = valve_state_t.decode(data)
+        self.valve_states += 1
 
     def now(self) -> Optional[float]:
-        """The run's time [s]: the sim clock, or wall seconds since the plant started."""
+        """The run's time [s]: the sim clock (as far as the recorder has it), or wall
+        seconds since the plant started."""
         if self.clock == "sim":
             return None if self.sim_utime is None else self.sim_utime * 1e-6
         return None if self.wall_start is None else time.monotonic() - self.wall_start
 
     def pump(self, timeout: float, limit: int = 500) -> None:
+        if self._tail is not None:
+            time.sleep(timeout)
+            for channel, data in self._tail.read():
+                if channel == b"SOFTARM_STATUS":
+                    self._on_status(data)
+                elif channel == b"SOFTARM_RECORDER_ACK":
+                    self._on_ack(data)
+            return
         fd = self.lcm.fileno()
         handled = 0
         wait = timeout
@@ -165,14 +183,52 @@ class _Monitor:
         """A message's utime as seconds since the run's start."""
         return (utime - self.utime0) * 1e-6
 
-    def publish(self, channel: str, message) -> None:
-        self.lcm.publish(channel, message.encode())
-
     def close(self) -> None:
+        if self._tail is not None:
+            self._tail.close()
         for s in self._subs:
             self.lcm.unsubscribe(s)
         self._subs.clear()
         self.lcm = None
+
+
+class _LogTail:
+    """The events of an LCM log another process is writing, as they come: each
+    read() returns (channel, data) of the complete events appended since the last."""
+
+    _HEADER = struct.Struct(">IqqII")  # sync word, event number, timestamp, channel and data lengths
+    _SYNC = 0xEDA1DA01
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        self._file = None
+        self._pending = b""
+
+    def read(self) -> List[tuple]:
+        if self._file is None:
+            try:
+                self._file = open(self.path, "rb")
+            except FileNotFoundError:
+                return []
+        buf = self._pending + self._file.read()
+        out, at, header = [], 0, self._HEADER
+        while len(buf) - at >= header.size:
+            sync, _, _, channel_len, data_len = header.unpack_from(buf, at)
+            if sync != self._SYNC:
+                raise HarnessError(f"{self.path}: not an LCM log at byte {self._file.tell() - len(buf) + at}")
+            end = at + header.size + channel_len + data_len
+            if end > len(buf):
+                break  # the rest of this event is still in the recorder's buffer
+            start = at + header.size
+            out.append((buf[start:start + channel_len], buf[start + channel_len:end]))
+            at = end
+        self._pending = buf[at:]
+        return out
+
+    def close(self) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file = None
 
 
 def _timestamp() -> str:
@@ -286,7 +342,8 @@ class Harness:
             with Supervisor(p.directory, self.grace, on_start=self.started.append) as sup:
                 self.last_supervisor = sup
                 try:
-                    monitor = _Monitor(_with_receive_buffer(net.url), p.scenario.clock, p.valves is not None)
+                    follow = log_path if p.scenario.clock == "sim" else None  # the recorder's log
+                    monitor = _Monitor(_with_receive_buffer(net.url), p.scenario.clock, p.valves is not None, follow)
                     if p.scenario.clock == "wall":
                         # Wall clock: tasks go out through softarm.client (stamped on the
                         # daemon's clock, confirmed by id, re-sent if lost); sim: in the lockstep.
@@ -324,15 +381,19 @@ class Harness:
                     raise failed(f"the {what} did not report ready within {timeout:g} s", child)
                 time.sleep(0.01)
 
-        # The recorder. sim: softarm-recorder, in the lockstep (the plant waits
-        # for its ack of every clock), so nothing is in flight to it but one
-        # tick: the log is complete whatever the load. wall: lcm-logger (no
-        # lockstep to take part in); under SCHED_FIFO where permitted, -q (its
-        # once-a-second summary line on disk stalled it).
+        # The recorder. sim: softarm-recorder, pacing the lockstep (the plant
+        # sends clock k once the recorder has acknowledged clock k -
+        # RECORDER_WINDOW), so no more than that window is ever in flight to
+        # it: the log is complete whatever the load. It needs no real-time
+        # priority (under SCHED_FIFO each of its wake-ups preempted the
+        # lockstep's critical path). wall: lcm-logger (no lockstep to take
+        # part in); under SCHED_FIFO where permitted, -q (its once-a-second
+        # summary line on disk stalled it).
         if sim:
             recorder = sup.start("softarm-recorder", [binaries["recorder"], f"--lcm-url={_with_receive_buffer(url)}",
-                                                      "--output", log_path, "--ack"],
-                                 stop_signal=signal.SIGINT, fifo_priority=5)
+                                                      "--output", log_path, "--ack",
+                                                      "--ack-every", str(RECORDER_ACK_EVERY)],
+                                 stop_signal=signal.SIGINT)
             wait_ready(recorder, "softarm-recorder: recording", 10.0, "recorder")
         else:
             recorder = sup.start("lcm-logger", [binaries["logger"], "-q", f"--lcm-url={_with_receive_buffer(url)}",
@@ -359,7 +420,7 @@ class Harness:
                       str(p.n), "--log", plant_log]
         if sim:
             schedule = write_task_schedule(p.directory / "tasks.lcmlog", p.messages)
-            plant_argv += ["--tasks", schedule, "--recorder"]
+            plant_argv += ["--tasks", schedule, "--recorder", "--recorder-window", str(RECORDER_WINDOW)]
         plant = sup.start("softarm-plant", plant_argv, fifo_priority=None if sim else 10)
         monitor.wall_start = time.monotonic()
         if not sim:
@@ -368,18 +429,22 @@ class Harness:
             f"softarm-plant ({scenario.clock} clock, {scenario.duration:g} s, seed {run.seed})")
         pending = [] if sim else list(p.messages)
         posted: List[tuple] = []  # wall: (PlannedTask, softarm.client PendingTask) not yet answered
-        labels = {t.message.id: t.label for t in p.messages}
+        # sim: each task is reported once the recorder has its tick (it rides in that clock).
+        riding = [(_tick_time(t.at, p.rate), t.label) for t in p.messages if t.label] if sim else []
+
+        def report_tasks(upto: Optional[float]) -> None:
+            while riding and upto is not None and upto >= riding[0][0]:
+                say(f"t = {riding[0][0]:6.2f} s  task {riding.pop(0)[1]}")
+
         next_progress = self.progress_every
         wall0 = time.monotonic()
         while True:
             monitor.pump(0.02)
             interrupt.check()
             now = monitor.now()
-            for task in monitor.clock_tasks:
-                if labels.get(task.id):
-                    say(f"t = {monitor.seconds(task.utime):6.2f} s  task {labels[task.id]}")
-            monitor.clock_tasks.clear()
+            report_tasks(now)
             for tr in monitor.new_transitions:
+                report_tasks(monitor.seconds(tr.utime))  # a task before the transition it caused
                 say(f"t = {monitor.seconds(tr.utime):6.2f} s  {STATE_NAMES.get(tr.from_state, tr.from_state)} -> "
                     f"{STATE_NAMES.get(tr.to_state, tr.to_state)} ({tr.reason})")
             monitor.new_transitions.clear()
@@ -543,6 +608,24 @@ def write_task_schedule(path: Path, tasks: Sequence[Any]) -> Path:
     finally:
         log.close()
     return path
+
+
+# sim: the plant runs up to RECORDER_WINDOW ticks ahead of the recorder's last
+# ack, which comes every RECORDER_ACK_EVERY clocks (and for the last one):
+# at most 65 ticks (~350 datagrams, ~100 kB) in flight to the recorder, far
+# inside its socket buffer (_with_receive_buffer) and LCM's receive ring (1 MB,
+# 2000 buffers), and the plant waits for the recorder only when it is that far
+# behind — the lockstep is paced to what it records.
+RECORDER_WINDOW = 64
+RECORDER_ACK_EVERY = 16
+
+
+def _tick_time(at: float, rate: float) -> float:
+    """The time [s] of the tick a task at `at` rides in: round(t / period), as the
+    plant computes it from the schedule's µs stamps (round half up)."""
+    period_ns = int(round(1e9 / rate))
+    tick = (int(round(at * 1e6)) * 1000 + period_ns // 2) // period_ns
+    return tick * period_ns * 1e-9
 
 
 # Channels the plant publishes (and records in its own log) in sim mode.
