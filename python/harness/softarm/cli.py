@@ -34,6 +34,9 @@ def _main(argv: list[str] | None) -> int:
                        help="instead, the daemon section (softarm.bench.daemon): 60 s (--quick: 10 s) at "
                             "1 kHz in wall mode against the plant")
     bench.add_argument("--duration", type=float, default=None, help="--daemon: seconds of the run")
+    bench.add_argument("--lockstep", action="store_true",
+                       help="instead, the sim lockstep section (softarm.bench.lockstep): the demo's scenarios "
+                            "through the harness, simulated s per wall s, against the plant offline in the same run")
     bench.add_argument("--valves", action="store_true",
                        help="instead, the valve bridge section (softarm.bench.valves): softarm-valves "
                             "against the libmodbus bench server, latency and highest cycle rate")
@@ -86,6 +89,10 @@ def _main(argv: list[str] | None) -> int:
             from softarm.bench import daemon as bench_daemon
 
             return bench_daemon.run_from_args(args)
+        if args.lockstep:
+            from softarm.bench import lockstep as bench_lockstep
+
+            return bench_lockstep.run_from_args(args)
         if args.valves:
             from softarm.bench import valves as bench_valves
 

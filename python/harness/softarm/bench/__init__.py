@@ -5,4 +5,7 @@ reference in the same run (SPEC section 9), and the docs/BENCHMARKS.md report.
 - ``markdown_sections``: regenerates one marked section of a report file.
 - ``report``: runs the Google Benchmark binary and the reference, writes the
   ``model`` section of docs/BENCHMARKS.md (``softarm bench``).
+- ``lockstep``: the sim closed loop of the real processes through the harness
+  against the plant offline in the same run, and where a tick's time goes
+  (``process_load``); the ``lockstep`` section (``softarm bench --lockstep``).
 """
