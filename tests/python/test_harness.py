@@ -382,3 +382,30 @@ def test_spy_starts_under_xvfb():
     os.killpg(proc.pid, signal.SIGTERM)
     proc.wait(timeout=10)
     assert alive, proc.stderr.read()
+
+
+def test_a_sim_run_is_followed_in_the_log_as_it_is_written(tmp_path):
+    """The harness follows a sim run in the recorder's log, off the bus: events
+    that arrive in pieces (the recorder's buffer flushed mid-event) come out
+    once each, whole and in order."""
+    from softarm.harness import _LogTail
+
+    source = tmp_path / "source.lcmlog"
+    log = lcm.EventLog(str(source), "w", overwrite=True)
+    events = [(f"SOFTARM_{'STATUS' if k % 3 else 'RECORDER_ACK'}".encode(), bytes([k % 251]) * (k * 7 % 300))
+              for k in range(200)]
+    for k, (channel, data) in enumerate(events):
+        log.write_event(k, channel.decode(), data)
+    log.close()
+    raw = source.read_bytes()
+    live = tmp_path / "live.lcmlog"
+    tail = _LogTail(live)
+    assert tail.read() == []  # not written yet
+    seen = []
+    with open(live, "wb") as out:
+        for start in range(0, len(raw), 97):  # cuts through headers, channels and payloads
+            out.write(raw[start:start + 97])
+            out.flush()
+            seen += tail.read()
+    tail.close()
+    assert seen == events

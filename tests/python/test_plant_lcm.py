@@ -321,18 +321,21 @@ def test_a_recorder_window_paces_the_lockstep_and_keeps_the_log_complete(tmp_pat
     # there is an ack of k - W or later (the plant waited for it).
     from softarm.recorder_ack_t import recorder_ack_t
 
-    acked, acks, sent = -1, 0, set()
+    acked, acks, sent = -1, set(), set()
     for channel, data in log:
         if channel == "SOFTARM_RECORDER_ACK":
-            acked = max(acked, recorder_ack_t.decode(data).seq)
-            acks += 1
+            seq = recorder_ack_t.decode(data).seq
+            acks.add(seq)
+            acked = max(acked, seq)
         elif channel == "SOFTARM_SIM_CLOCK":
             k = sim_clock_t.decode(data).seq
             if k not in sent:  # a re-send goes out while the answer (maybe the ack) is missing
                 sent.add(k)
                 assert acked >= k - window, (k, acked)
     assert acked == ticks - 1  # the last clock too: the plant ends once it is recorded
-    assert acks <= ticks // every + 20  # every 4th, the last, a few re-sent or quiet ones
+    # Every 4th clock is acknowledged; others only when the bus went quiet for
+    # 1 ms after them (this scripted controller is slow) or were re-sent.
+    assert set(range(0, ticks, every)) <= acks
 
 
 def test_a_windowed_plant_without_a_recorder_says_so(tmp_path, plant_binary, netns):

@@ -384,16 +384,16 @@ class Harness:
         # The recorder. sim: softarm-recorder, pacing the lockstep (the plant
         # sends clock k once the recorder has acknowledged clock k -
         # RECORDER_WINDOW), so no more than that window is ever in flight to
-        # it: the log is complete whatever the load. It needs no real-time
-        # priority (under SCHED_FIFO each of its wake-ups preempted the
-        # lockstep's critical path). wall: lcm-logger (no lockstep to take
+        # it: the log is complete whatever the load. It is not on the
+        # lockstep's critical path: SCHED_BATCH, not SCHED_FIFO (each of its
+        # wake-ups preempted the plant or the daemon). wall: lcm-logger (no lockstep to take
         # part in); under SCHED_FIFO where permitted, -q (its once-a-second
         # summary line on disk stalled it).
         if sim:
             recorder = sup.start("softarm-recorder", [binaries["recorder"], f"--lcm-url={_with_receive_buffer(url)}",
                                                       "--output", log_path, "--ack",
                                                       "--ack-every", str(RECORDER_ACK_EVERY)],
-                                 stop_signal=signal.SIGINT)
+                                 stop_signal=signal.SIGINT, batch=True)
             wait_ready(recorder, "softarm-recorder: recording", 10.0, "recorder")
         else:
             recorder = sup.start("lcm-logger", [binaries["logger"], "-q", f"--lcm-url={_with_receive_buffer(url)}",

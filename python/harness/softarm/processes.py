@@ -51,11 +51,15 @@ def still_running(processes: Sequence[ProcessId]) -> List[ProcessId]:
     return [p for p in processes if p.start_ticks is not None and _start_ticks(p.pid) == p.start_ticks]
 
 
-def _child_setup(parent_pid: int, fifo_priority: Optional[int]):
+def _child_setup(parent_pid: int, fifo_priority: Optional[int], batch: bool = False):
     def setup() -> None:  # runs in the child between fork and exec
         _libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
         if os.getppid() != parent_pid:  # the parent died before prctl took effect
             os._exit(1)
+        if batch:
+            # SCHED_BATCH: a fair share of the CPU like any process, but its
+            # wake-ups never preempt the one running (not on the critical path).
+            os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
         if fifo_priority is not None:
             # Before exec, so every thread the program starts inherits it.
             try:
@@ -138,8 +142,10 @@ class Supervisor:
         self.stop_all()
 
     def start(self, name: str, argv: Sequence[str], stop_signal: int = signal.SIGTERM,
-              env: Optional[Dict[str, str]] = None, fifo_priority: Optional[int] = None) -> Child:
-        """fifo_priority: run it under SCHED_FIFO at this priority where permitted."""
+              env: Optional[Dict[str, str]] = None, fifo_priority: Optional[int] = None,
+              batch: bool = False) -> Child:
+        """fifo_priority: run it under SCHED_FIFO at this priority where permitted;
+        batch: under SCHED_BATCH (its wake-ups do not preempt other processes)."""
         if name in self.children and self.children[name].running():
             raise RuntimeError(f"{name} is already running")
         self.directory.mkdir(parents=True, exist_ok=True)
@@ -148,7 +154,7 @@ class Supervisor:
         try:
             proc = subprocess.Popen([str(a) for a in argv], stdout=out, stderr=err,
                                     stdin=subprocess.DEVNULL, env=env, start_new_session=True,
-                                    preexec_fn=_child_setup(os.getpid(), fifo_priority))
+                                    preexec_fn=_child_setup(os.getpid(), fifo_priority, batch))
         except BaseException:
             out.close()
             err.close()
