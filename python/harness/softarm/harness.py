@@ -130,7 +130,7 @@ class _Monitor:
         if valves:
             self._subs.append(self.lcm.subscribe("SOFTARM_VALVE_STATE", lambda _c, data: self._on_valve_state(data)))
 
-    def _on_status(self, data: bytes) -> None:
+    def _on_status(self, data: bytes):
         from softarm.controller_status_t import controller_status_t
 
         s = controller_status_t.decode(data)
@@ -141,6 +141,23 @@ class _Monitor:
             if key not in self.transitions:
                 self.transitions[key] = tr
                 self.new_transitions.append(tr)
+        return s
+
+    def _on_statuses(self, batch: List[bytes]) -> None:
+        """The statuses the log grew by: the newest is decoded (a Python decode
+        costs more than the rest of following the run); the others only if it
+        does not show every transition since the last one decoded (each status
+        carries the 16 most recent)."""
+        if not batch:
+            return
+        seen = self.status.transitions_total if self.status is not None else 0
+        self.statuses += len(batch) - 1
+        newest = self._on_status(batch[-1])
+        if newest.transitions_total - seen > newest.num_transitions:
+            self.statuses -= len(batch)
+            for data in batch:
+                self._on_status(data)
+            self.new_transitions.sort(key=lambda tr: tr.utime)
 
     def _on_ack(self, data: bytes) -> None:
         from softarm.recorder_ack_t import recorder_ack_t
@@ -165,11 +182,11 @@ class _Monitor:
     def pump(self, timeout: float, limit: int = 500) -> None:
         if self._tail is not None:
             time.sleep(timeout)
-            for channel, data in self._tail.read():
-                if channel == b"SOFTARM_STATUS":
-                    self._on_status(data)
-                elif channel == b"SOFTARM_RECORDER_ACK":
-                    self._on_ack(data)
+            events = self._tail.read()
+            self._on_statuses([data for channel, data in events if channel == b"SOFTARM_STATUS"])
+            acks = [data for channel, data in events if channel == b"SOFTARM_RECORDER_ACK"]
+            if acks:
+                self._on_ack(acks[-1])
             return
         fd = self.lcm.fileno()
         handled = 0
