@@ -221,9 +221,8 @@ def render(figures: List[RunFigures], elapsed: float, load_before, load_after, c
              "private network namespace; n = 5, 1 kHz). Speed: simulated seconds per wall second of the "
              "plant's sim-clock loop. Offline: softarm-plant --clock offline replaying the commands that "
              f"plant applied, same config, seed and log (median of {OFFLINE_REPEATS}), right after the run; "
-             "the last column compares its ground truth with the lockstep's (0: the same trajectory bit "
-             "for bit; where it is not 0 the two part — seen in the contact runs, not investigated here — "
-             "and the offline figure still times the same scenario's integration).",
+             "the last column compares its true curvatures with the lockstep's (0: the same trajectory "
+             "bit for bit, so the offline figure times exactly the integration the lockstep did).",
              "", "| | |", "|---|---|",
              f"| Load average (1, 5, 15 min) | {' '.join(f'{x:.2f}' for x in load_before)} before, "
              f"{' '.join(f'{x:.2f}' for x in load_after)} after |",
