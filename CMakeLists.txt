@@ -91,6 +91,24 @@ target_link_libraries(softarm_plant PUBLIC softarm_core PRIVATE yaml-cpp
   SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunlinsoldense_shared
   SUNDIALS::sunmatrixdense_shared)
 
+# ---- the loop's shared pieces: what the daemon and the plant do per tick
+# (their binaries and the in-process closed loop of the bindings run them) ----
+file(GLOB SOFTARM_LOOP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/src/loop/*.cpp)
+add_library(softarm_loop STATIC ${SOFTARM_LOOP_SOURCES})
+target_include_directories(softarm_loop PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/cpp/src/loop>)
+# The generated types only (header-only), not liblcm: the library is linked into
+# the Python module too, beside the PyPI lcm runtime. Their <lcm/lcm_coretypes.h>
+# must be lcm-gen's own version: where lcm-gen comes with its headers (the PyPI
+# wheel's, which a pip build finds first), those.
+get_filename_component(SOFTARM_LCM_GEN_ROOT "${LCM_GEN_EXECUTABLE}" DIRECTORY)
+get_filename_component(SOFTARM_LCM_GEN_ROOT "${SOFTARM_LCM_GEN_ROOT}" DIRECTORY)
+if(EXISTS "${SOFTARM_LCM_GEN_ROOT}/include/lcm/lcm_coretypes.h" AND NOT SOFTARM_LCM_GEN_ROOT STREQUAL "/usr")
+  target_include_directories(softarm_loop SYSTEM BEFORE PUBLIC ${SOFTARM_LCM_GEN_ROOT}/include)
+endif()
+target_include_directories(softarm_loop SYSTEM PUBLIC ${SOFTARM_LCM_OUT}/cpp)
+target_link_libraries(softarm_loop PUBLIC softarm_plant softarm_core)
+add_dependencies(softarm_loop softarm_lcmtypes_gen)
+
 # ---- daemons ----
 if(SOFTARM_BUILD_APPS)
   find_package(CLI11 REQUIRED)
@@ -102,7 +120,7 @@ if(SOFTARM_BUILD_APPS)
   add_executable(softarm-plant ${CMAKE_CURRENT_SOURCE_DIR}/cpp/apps/softarm_plant_main.cpp
     ${SOFTARM_PLANT_APP_SOURCES})
   target_include_directories(softarm-plant PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cpp/apps)
-  target_link_libraries(softarm-plant PRIVATE softarm_plant softarm_core softarm_lcmtypes
+  target_link_libraries(softarm-plant PRIVATE softarm_loop softarm_plant softarm_core softarm_lcmtypes
     CLI11::CLI11)
   add_dependencies(softarm-plant softarm_lcmtypes_gen)
   add_subdirectory(cpp/apps/common)
@@ -174,7 +192,7 @@ if(SOFTARM_BUILD_PYTHON)
   file(GLOB SOFTARM_BINDING_SOURCES CONFIGURE_DEPENDS
     ${CMAKE_CURRENT_SOURCE_DIR}/python/harness/bindings/*.cpp)
   pybind11_add_module(_core ${SOFTARM_BINDING_SOURCES})
-  target_link_libraries(_core PRIVATE softarm_plant softarm_core)
+  target_link_libraries(_core PRIVATE softarm_loop softarm_plant softarm_core)
   install(TARGETS _core LIBRARY DESTINATION softarm)
   # The generated LCM types are modules of the softarm package itself
   # (they `import softarm.mocap_body_t`); lcm-gen's own __init__.py is not

@@ -5,7 +5,7 @@ add_executable(softarm-controller ${SOFTARM_CONTROLLER_SOURCES})
 # cpp/src for yaml_reader.hpp: the `lcm` section is read with the core's strict reader.
 target_include_directories(softarm-controller PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
   ${PROJECT_SOURCE_DIR}/cpp/src ${PROJECT_SOURCE_DIR}/cpp/apps)
-target_link_libraries(softarm-controller PRIVATE softarm_apps_common softarm_core softarm_lcmtypes
+target_link_libraries(softarm-controller PRIVATE softarm_apps_common softarm_loop softarm_core softarm_lcmtypes
   CLI11::CLI11 yaml-cpp ${CMAKE_DL_LIBS})
 add_dependencies(softarm-controller softarm_lcmtypes_gen)
 # The same binary the tests run, in the build tree next to softarm-plant.

@@ -3,46 +3,21 @@
 namespace softarm::daemon {
 
 CommandPublisher::CommandPublisher(LcmBus& bus, std::string channel, int n, double p_bias)
-    : bus_(bus), channel_(std::move(channel)), p_bias_(p_bias) {
-  message_.utime = 0;
-  message_.seq = -1;
-  message_.mode = softarm::valve_command_t::MODE_IDLE;
-  message_.num_chambers = 2 * n;
-  message_.pressures.assign(static_cast<size_t>(2 * n), p_bias);
-  message_.mocap_utime = 0;
-  buffer_.resize(static_cast<size_t>(message_.getEncodedSize()));
-}
+    : bus_(bus), channel_(std::move(channel)), message_(n, p_bias) {}
 
 bool CommandPublisher::send() {
-  const int size = message_.getEncodedSize();  // fixed: 2n chambers
-  if (message_.encode(buffer_.data(), 0, size) != size) return false;
-  return bus_.publish(channel_, buffer_.data(), size);
+  return message_.encode() && bus_.publish(channel_, message_.data(), message_.size());
 }
 
 bool CommandPublisher::publish(const ValveCommand& command, int64_t seq, int64_t mocap_utime) {
-  message_.utime = command.utime;
-  message_.seq = seq;
-  message_.mode = static_cast<int8_t>(command.mode);
-  for (size_t j = 0; j < message_.pressures.size(); ++j) {
-    message_.pressures[j] = command.pressures[static_cast<Eigen::Index>(j)];
-  }
-  message_.mocap_utime = mocap_utime;
+  message_.set(command, seq, mocap_utime);
   return send();
 }
 
 bool CommandPublisher::republishLast() { return send(); }
 
 bool CommandPublisher::publishSafe(int64_t utime, int64_t seq, SafeAction action) {
-  message_.utime = utime;
-  message_.seq = seq;
-  if (action == SafeAction::kHold) {
-    // The Controller's "last safe pressures" are what it commanded last: its
-    // command outside FAULT, or the held pressures inside it.
-    message_.mode = softarm::valve_command_t::MODE_HOLD;
-  } else {
-    message_.mode = softarm::valve_command_t::MODE_VENT;
-    for (double& p : message_.pressures) p = p_bias_;
-  }
+  message_.setSafe(utime, seq, action);
   return send();
 }
 

@@ -21,14 +21,6 @@ timespec toTimespec(int64_t ns) {
   return timespec{static_cast<time_t>(ns / 1000000000), static_cast<long>(ns % 1000000000)};
 }
 
-// The Controller's input channels in the daemon's numbering.
-constexpr std::pair<Input, InputChannel> kControllerInputs[] = {
-    {Input::kMocap, InputChannel::kMocap},
-    {Input::kContact, InputChannel::kContact},
-    {Input::kTask, InputChannel::kTask},
-    {Input::kValves, InputChannel::kValves},
-};
-
 }  // namespace
 
 ControlLoop::ControlLoop(const DaemonConfig& config, ClockMode clock, LcmBus& bus, SdNotifier& notifier)
@@ -36,8 +28,8 @@ ControlLoop::ControlLoop(const DaemonConfig& config, ClockMode clock, LcmBus& bu
       clock_(clock),
       bus_(bus),
       notifier_(notifier),
-      controller_(config.controller),
-      n_(controller_.model().n()),
+      step_(config.controller, counters_),
+      n_(step_.controller().model().n()),
       channels_(config.lcm.channel_prefix),
       table_(probe_.available()),
       inputs_(bus.get(), channels_, clock == ClockMode::kSim, config.controller.valves.monitor, counters_,
@@ -45,14 +37,7 @@ ControlLoop::ControlLoop(const DaemonConfig& config, ClockMode clock, LcmBus& bu
       commands_(bus, channels_.valve_cmd, n_, config.controller.actuation.p_bias),
       status_(bus, channels_.status, n_, table_),
       period_ns_(std::llround(1e9 / config.controller.rate)),
-      period_us_(std::llround(1e6 / config.controller.rate)),
-      status_period_us_(std::llround(1e6 / config.controller.status_rate)) {
-  // Task messages decode into vectors; reserve them for a typical arm so the
-  // common tasks do not grow them (tasks may allocate, this only makes it rarer).
-  task_message_.q_constant.reserve(static_cast<size_t>(n_));
-  task_message_.pressures.reserve(static_cast<size_t>(2 * n_));
-  task_refused_reason_.reserve(DaemonCounters::kMaxRejectionText);
-}
+      period_us_(std::llround(1e6 / config.controller.rate)) {}
 
 int64_t ControlLoop::wallUtime(int64_t monotonic_ns) const {
   return realtime_base_us_ + (monotonic_ns - monotonic_base_ns_) / 1000;
@@ -152,11 +137,11 @@ void ControlLoop::onClock(const InputChannels::ClockHeader& clock) {
     // The scenario's tasks of this tick, taken before it (SPEC 4).
     const uint64_t before = probe_.count();
     if (inputs_.decodeClock(clock_message_)) {
-      for (const softarm::task_command_t& t : clock_message_.tasks) handleTask(t, clock.utime);
+      for (const softarm::task_command_t& t : clock_message_.tasks) step_.handleTask(t, clock.utime);
     } else {
       refuse(DaemonCounter::kSimClockTruncated, "its tasks could not be decoded");
     }
-    task_allocations_ += probe_.count() - before;
+    step_.addTaskAllocations(probe_.count() - before);
   }
   tick(clock.utime, clock.seq, clock.received_ns);
 }
@@ -166,93 +151,24 @@ void ControlLoop::tick(int64_t now_utime, int64_t seq, int64_t start_ns) {
   last_tick_start_ns_ = start_ns;
   last_now_utime_ = now_utime;
 
-  const uint64_t before_tasks = probe_.count();
-  while (inputs_.takeTask(task_message_)) handleTask(task_message_, now_utime);
-  task_allocations_ += probe_.count() - before_tasks;
-
-  // Every input that arrived since the last tick, in order, judged at now.
-  while (const MocapFrame* frame = inputs_.takeMocap()) controller_.ingestMocap(*frame, now_utime);
-  while (const ContactReading* reading = inputs_.takeContact()) {
-    controller_.ingestContact(*reading, now_utime);
-  }
-  while (const ValveStateFields* v = inputs_.takeValveState()) {
-    // Maps of the parsed fields: no copy, no allocation.
-    const Eigen::Map<const Eigen::VectorXd> setpoints(v->setpoints.data(), v->num_chambers);
-    const Eigen::Map<const Eigen::VectorXd> actual(v->actual.data(), v->num_chambers);
-    controller_.ingestValveState(setpoints, actual, v->utime, now_utime);
-  }
-  const ValveCommand& command = controller_.tick(now_utime, nullptr, nullptr);
-  const int64_t mocap_utime = controller_.estimator().initialized() ? controller_.estimator().lastFrameUtime() : 0;
-  if (!commands_.publish(command, seq, mocap_utime)) counters_.add(DaemonCounter::kLcmErrors);
+  const ValveCommand& command = step_.tick(now_utime, inputs_, [this] { return probe_.count(); });
+  if (!commands_.publish(command, seq, step_.mocapUtime())) counters_.add(DaemonCounter::kLcmErrors);
   const int64_t end = monotonicNs();
   timing_.add(TimingStats::kCompute, end - start_ns, end);
 
-  noteControllerRejections();
-  if (!status_started_ || now_utime >= next_status_utime_) {
-    publishStatus();
-    next_status_utime_ = status_started_ ? next_status_utime_ + status_period_us_ : now_utime + status_period_us_;
-    if (next_status_utime_ <= now_utime) next_status_utime_ = now_utime + status_period_us_;
-    status_started_ = true;
-  }
+  if (step_.statusDue(now_utime)) publishStatus();
   watchdog(end);
-}
-
-// One task message: converted (sizes, values), judged and submitted by the
-// Controller (stamp, limits); its id is echoed as taken or refused.
-void ControlLoop::handleTask(const softarm::task_command_t& message, int64_t now_utime) {
-  const char* refused = nullptr;
-  if (!convertTask(message, n_, request_, rejection_)) {
-    counters_.reject(rejection_.counter, InputChannel::kTask, now_utime, rejection_.reason.c_str());
-    refused = rejection_.reason.c_str();
-  } else if (request_.reset_fault) {
-    const uint64_t judged = controller_.status().inputs[static_cast<size_t>(Input::kTask)].rejected;
-    refused = controller_.resetFault(now_utime, message.utime);
-    if (refused == nullptr) {
-      counters_.add(DaemonCounter::kTaskResetFault);
-    } else if (controller_.status().inputs[static_cast<size_t>(Input::kTask)].rejected == judged) {
-      // Not the stamp (the Controller counted that): the fault persists.
-      counters_.reject(DaemonCounter::kTaskResetFaultRefused, InputChannel::kTask, now_utime,
-                       "task: RESET_FAULT refused", refused);
-    }
-  } else {
-    request_.task.utime = message.utime;
-    refused = controller_.submitTask(request_.task, now_utime);  // counted and reasoned by the Controller
-  }
-  if (refused == nullptr) {
-    task_taken_id_ = message.id;
-  } else {
-    task_refused_id_ = message.id;
-    task_refused_reason_.assign(refused, std::min(std::strlen(refused), DaemonCounters::kMaxRejectionText));
-  }
-  noteControllerRejections();
-}
-
-void ControlLoop::noteControllerRejections() {
-  const ControllerStatus& s = controller_.status();
-  for (const auto& [input, channel] : kControllerInputs) {
-    const InputReport& r = s.inputs[static_cast<size_t>(input)];
-    uint64_t& seen = controller_rejections_seen_[static_cast<size_t>(input)];
-    if (r.rejected != seen) {
-      seen = r.rejected;
-      counters_.noteRejection(channel, r.last_rejection_utime, r.last_rejection);
-    }
-  }
 }
 
 void ControlLoop::publishStatus() {
   if (probe_.available()) {
     const uint64_t loop_total = probe_.count() - allocations_base_;
-    counters_.set(DaemonCounter::kHeapAllocations, loop_total - task_allocations_);
-    counters_.set(DaemonCounter::kTaskHeapAllocations, task_allocations_);
+    counters_.set(DaemonCounter::kHeapAllocations, loop_total - step_.taskAllocations());
+    counters_.set(DaemonCounter::kTaskHeapAllocations, step_.taskAllocations());
   }
-  LoopFigures figures;
-  figures.timing = &timing_;
-  figures.overruns = overruns_;
-  figures.task_taken_id = task_taken_id_;
-  figures.task_refused_id = task_refused_id_;
-  figures.task_refused_reason = task_refused_reason_.c_str();
-  figures.sim_clock_accepted = counters_.get(DaemonCounter::kSimClockAccepted);
-  if (!status_.publish(controller_, figures, counters_)) counters_.add(DaemonCounter::kLcmErrors);
+  if (!status_.publish(step_.controller(), step_.figures(&timing_, overruns_), counters_)) {
+    counters_.add(DaemonCounter::kLcmErrors);
+  }
 }
 
 void ControlLoop::watchdog(int64_t now_ns) {

@@ -35,9 +35,9 @@
 #include "input_channels.hpp"
 #include "common/lcm_bus.hpp"
 #include "common/sd_notify.hpp"
+#include "controller_step.hpp"
 #include "softarm/controller.hpp"
 #include "status_publisher.hpp"
-#include "task_conversion.hpp"
 #include "timing_stats.hpp"
 
 namespace softarm::daemon {
@@ -63,7 +63,7 @@ class ControlLoop {
   // The configured safe action on <prefix>VALVE_CMD and a last status.
   void shutdown();
 
-  uint64_t ticks() const { return controller_.status().tick; }
+  uint64_t ticks() const { return step_.controller().status().tick; }
   int64_t overruns() const { return overruns_; }
   const TimingStats& timing() const { return timing_; }
   const DaemonCounters& counters() const { return counters_; }
@@ -73,8 +73,6 @@ class ControlLoop {
   void runSim(const volatile std::sig_atomic_t* stop, const sigset_t& wait_mask);
   void onClock(const InputChannels::ClockHeader& clock);
   void tick(int64_t now_utime, int64_t seq, int64_t start_ns);
-  void handleTask(const softarm::task_command_t& message, int64_t now_utime);
-  void noteControllerRejections();
   void publishStatus();
   void watchdog(int64_t now_ns);
   int64_t wallUtime(int64_t monotonic_ns) const;
@@ -84,10 +82,10 @@ class ControlLoop {
   LcmBus& bus_;
   SdNotifier& notifier_;
   AllocationProbe probe_;
-  Controller controller_;
+  DaemonCounters counters_;
+  ControllerStep step_;  // the Controller and what a tick does to its inputs
   int n_;
   ChannelNames channels_;
-  DaemonCounters counters_;
   CounterTable table_;
   InputChannels inputs_;
   CommandPublisher commands_;
@@ -96,9 +94,6 @@ class ControlLoop {
 
   int64_t period_ns_;
   int64_t period_us_;
-  int64_t status_period_us_;
-  int64_t next_status_utime_ = 0;
-  bool status_started_ = false;
   int64_t next_watchdog_ns_ = 0;
   int64_t last_tick_start_ns_ = -1;
   int64_t overruns_ = 0;
@@ -106,21 +101,13 @@ class ControlLoop {
   int64_t last_seq_ = -1;
   int64_t last_clock_utime_ = 0;
   int64_t last_now_utime_ = 0;  // the last tick's time: rejections between ticks carry it
-  std::array<uint64_t, static_cast<size_t>(Input::kCount)> controller_rejections_seen_{};
-  int64_t task_taken_id_ = -1;
-  int64_t task_refused_id_ = -1;
-  std::string task_refused_reason_;
   // Wall clock scale: CLOCK_REALTIME [µs] at monotonic_base_ns_.
   int64_t realtime_base_us_ = 0;
   int64_t monotonic_base_ns_ = 0;
-  // Allocation accounting (with the probe): thread count at loop start and in tasks.
+  // Allocation accounting (with the probe): thread count at loop start.
   uint64_t allocations_base_ = 0;
-  uint64_t task_allocations_ = 0;
 
-  softarm::task_command_t task_message_;
   softarm::sim_clock_t clock_message_;
-  TaskRequest request_;
-  TaskRejection rejection_;
 };
 
 }  // namespace softarm::daemon

@@ -4,6 +4,7 @@
 
 #include <cstring>
 
+#include "sensor_conversion.hpp"
 #include "wire_format.hpp"
 
 namespace softarm::daemon {
@@ -169,17 +170,7 @@ const MocapFrame* InputChannels::takeMocap() {
       wireReject(InputChannel::kMocap, WireError::kBadCount);
       continue;
     }
-    const softarm::mocap_frame_t& m = mocap_message_;
-    frame_.utime = m.utime;
-    frame_.bodies.resize(static_cast<size_t>(m.num_bodies));  // within the reserved capacity
-    for (int b = 0; b < m.num_bodies; ++b) {
-      const softarm::mocap_body_t& in = m.bodies[static_cast<size_t>(b)];
-      MocapBody& out = frame_.bodies[static_cast<size_t>(b)];
-      out.id = in.id;
-      out.position = {in.position[0], in.position[1], in.position[2]};
-      out.orientation = {in.orientation[0], in.orientation[1], in.orientation[2], in.orientation[3]};
-      out.tracked = in.tracked;
-    }
+    toMocapFrame(mocap_message_, frame_);
     return &frame_;
   }
   return nullptr;
@@ -190,9 +181,7 @@ const ContactReading* InputChannels::takeContact() {
   const softarm::contact_sensor_t& m = contact_[contact_head_];
   contact_head_ = (contact_head_ + 1) % kQueue;
   --contact_count_;
-  reading_.utime = m.utime;
-  reading_.force = {m.force[0], m.force[1]};
-  reading_.in_contact = m.in_contact;
+  toContactReading(m, reading_);
   return &reading_;
 }
 

@@ -49,62 +49,6 @@ bool drainPending(lcm::LCM& lcm, const sigset_t& mask) {
   }
 }
 
-// Receives valve commands: the one with the awaited seq (sim), or the newest (wall).
-class ValveListener {
- public:
-  explicit ValveListener(int n) : n_(n), pressures_(2 * n) {}
-
-  void handle(const lcm::ReceiveBuffer*, const std::string&, const softarm::valve_command_t* msg) {
-    if (msg->num_chambers != 2 * n_) {
-      if (wrong_size_ == 0) wrong_size_ = msg->num_chambers == 0 ? -1 : msg->num_chambers;
-      return;
-    }
-    if (lockstep_ && msg->seq != expected_) {
-      ++ignored_;  // a late duplicate or a stray command
-      return;
-    }
-    bool finite = true;
-    for (int j = 0; j < 2 * n_; ++j) finite = finite && std::isfinite(msg->pressures[static_cast<size_t>(j)]);
-    if (!finite) {
-      ++non_finite_;
-      if (lockstep_) received_ = true;  // answered, but nothing to apply: the last command holds
-      return;
-    }
-    for (int j = 0; j < 2 * n_; ++j) pressures_[j] = msg->pressures[static_cast<size_t>(j)];
-    message_ = *msg;
-    received_ = true;
-    fresh_ = true;
-  }
-
-  void expect(int64_t seq) {
-    lockstep_ = true;
-    expected_ = seq;
-    received_ = false;
-    fresh_ = false;
-  }
-  bool received() const { return received_; }
-  // True once per new applicable command.
-  bool takeFresh() {
-    const bool f = fresh_;
-    fresh_ = false;
-    return f;
-  }
-  const Eigen::VectorXd& pressures() const { return pressures_; }
-  const softarm::valve_command_t& message() const { return message_; }
-  int wrongSize() const { return wrong_size_; }
-  long ignored() const { return ignored_; }
-  long nonFinite() const { return non_finite_; }
-
- private:
-  int n_;
-  Eigen::VectorXd pressures_;
-  softarm::valve_command_t message_{};
-  bool lockstep_ = false, received_ = false, fresh_ = false;
-  int64_t expected_ = 0;
-  int wrong_size_ = 0;
-  long ignored_ = 0, non_finite_ = 0;
-};
-
 // Receives the valve terminal's outlet pressures (plant.valves.input:
 // terminal) and keeps the newest acceptable one; each malformed message
 // (a valve the tubing needs is missing, a non-finite pressure: the library's
@@ -158,56 +102,6 @@ int wrongSizeError(const ValveListener& l, const MessageSink& out, int n) {
   return 2;
 }
 
-// Publishes the plant's outputs: sensor messages by publish time, ground truth.
-class OutputPump {
- public:
-  OutputPump(plant::Plant& plant, MessageSink& out, int64_t utime_base)
-      : plant_(plant), out_(out), base_(utime_base) {
-    plant.prepare(sample_);
-    prepare(mocap_, static_cast<int>(sample_.bodies.size()));
-    prepare(state_, plant.n());
-  }
-
-  void publishDue(int64_t up_to_ns) {
-    plant::ContactEvent event;
-    while (plant_.popEvent(event)) {
-    }  // the modes are visible in plant_state; the events are for offline analysis
-    for (;;) {
-      const int64_t m = plant_.nextMocapPublishNs(), c = plant_.nextContactPublishNs();
-      if (m > up_to_ns && c > up_to_ns) break;
-      if (m <= c) {
-        plant_.popMocap(up_to_ns, sample_);
-        toMessage(sample_, utime(sample_.capture_ns), mocap_);
-        out_.send(Channel::kMocap, mocap_, utime(sample_.publish_ns));
-      } else {
-        plant_.popContact(up_to_ns, contact_sample_);
-        toMessage(contact_sample_, utime(contact_sample_.sample_ns), contact_);
-        out_.send(Channel::kContact, contact_, utime(contact_sample_.publish_ns));
-      }
-    }
-  }
-
-  void publishState(int64_t seq) {
-    const plant::PlantTruth& truth = plant_.truth();
-    toMessage(truth, utime(truth.t_ns), seq, state_);
-    out_.send(Channel::kPlantState, state_, utime(truth.t_ns));
-    out_.csvRow(truth);
-  }
-
-  int64_t utime(int64_t t_ns) const { return base_ + t_ns / 1000; }
-
- private:
-  plant::Plant& plant_;
-  MessageSink& out_;
-  int64_t base_;
-  plant::MocapSample sample_;
-  plant::ContactSample contact_sample_;
-  // Value-initialised: every field, also ones added to the types later, is defined.
-  softarm::mocap_frame_t mocap_{};
-  softarm::contact_sensor_t contact_{};
-  softarm::plant_state_t state_{};
-};
-
 bool durationReached(const ClockOptions& o, int64_t t_ns) {
   return o.duration_ns >= 0 && t_ns >= o.duration_ns;
 }
@@ -225,8 +119,7 @@ std::vector<ScheduledTask> loadTaskSchedule(const std::string& path, int64_t per
       throw std::runtime_error("--tasks " + path + ": event " + std::to_string(e->eventnum) +
                                " is not a task_command_t at a time >= 0");
     }
-    // Round half up on the integer grid: exact for every t, no float ties.
-    t.tick = (e->timestamp * 1000 + period_ns / 2) / period_ns;
+    t.tick = taskTick(e->timestamp, period_ns);
     if (!tasks.empty() && t.tick < tasks.back().tick) {
       throw std::runtime_error("--tasks " + path + ": event " + std::to_string(e->eventnum) +
                                " is earlier than the one before it");
@@ -265,8 +158,7 @@ int runSimClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const Cloc
     ack_sub = lcm.subscribe(out.channel(Channel::kRecorderAck), &AckListener::handle, &acks);
     ack_sub->setQueueCapacity(1000);
   }
-  size_t next_task = 0;
-  OutputPump pump(plant, out, 0);
+  SimLockstep lockstep(plant, out, options.tasks);
   const int64_t period = plant.periodNs();
   // A clock message can be lost (UDP; a flood on the bus): every clock is
   // re-sent until answered — seq 0 every 100 ms while the controller starts,
@@ -274,23 +166,12 @@ int runSimClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const Cloc
   // same command without ticking again.
   constexpr int64_t kStartupResendNs = 100000000;
   constexpr int64_t kResendNs = 50000000;
-  softarm::sim_clock_t clock{};
-  pump.publishDue(0);
-  pump.publishState(0);
+  lockstep.start();
   int64_t k = 0;
   for (;; ++k) {
     const int64_t t_k = k * period;
     if (durationReached(options, t_k) || g_stop) break;
-    clock.seq = k;
-    clock.utime = t_k / 1000;
-    clock.tasks.clear();
-    // A task scheduled before the first tick (or at a tick already gone) rides in the next clock.
-    while (next_task < options.tasks.size() && options.tasks[next_task].tick <= k) {
-      clock.tasks.push_back(options.tasks[next_task++].message);
-      clock.tasks.back().utime = clock.utime;
-    }
-    clock.num_tasks = static_cast<int32_t>(clock.tasks.size());
-    out.send(Channel::kSimClock, clock, clock.utime);
+    lockstep.clock(k);
     listener.expect(k);
     const int64_t start = monotonicNs();
     const double timeout = k == 0 ? config.sim.startup_timeout : config.sim.reply_timeout;
@@ -320,7 +201,7 @@ int runSimClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const Cloc
         return 3;
       }
       if (now >= next_resend) {
-        out.send(Channel::kSimClock, clock, clock.utime, true, false);  // a re-send: not logged
+        lockstep.resendClock();  // a re-send: not logged
         next_resend += resend_every;
       }
       const int64_t wake = std::min(deadline, next_resend);
@@ -331,14 +212,8 @@ int runSimClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const Cloc
     }
     if (listener.wrongSize() != 0) return wrongSizeError(listener, out, n);
     if (g_stop) break;
-    if (listener.takeFresh()) {
-      plant.setCommand(listener.pressures());
-      // Logged at the tick's time so the plant's log is reproducible.
-      out.send(Channel::kValveCmd, listener.message(), t_k / 1000, false);
-    }
-    plant.advanceTo(t_k + period);
-    pump.publishDue(t_k + period);
-    pump.publishState(k + 1);
+    lockstep.apply(listener, k);
+    lockstep.finish(k);
   }
   std::fprintf(stderr, "softarm-plant: sim clock stopped at %.6f s after %" PRId64
                        " ticks (%ld stray commands ignored, %ld non-finite)\n",

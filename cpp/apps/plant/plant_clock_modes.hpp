@@ -27,9 +27,8 @@
 #include <string>
 #include <vector>
 
-#include "softarm/task_command_t.hpp"
-
 #include "plant_outputs.hpp"
+#include "sim_lockstep.hpp"
 #include "softarm/plant/plant.hpp"
 #include "softarm/plant/pressure_schedule.hpp"
 
@@ -37,12 +36,6 @@ namespace softarm::plant_app {
 
 // Set by the SIGINT/SIGTERM handler.
 extern volatile std::sig_atomic_t g_stop;
-
-// One task of the scenario: the tick it rides in and the message.
-struct ScheduledTask {
-  int64_t tick = 0;
-  softarm::task_command_t message;
-};
 
 struct ClockOptions {
   int64_t duration_ns = -1;  // < 0: until a signal

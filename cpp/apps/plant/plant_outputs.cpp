@@ -7,12 +7,9 @@ namespace softarm::plant_app {
 
 MessageSink::MessageSink(const std::string& prefix, lcm::LCM* lcm, const std::string& log_path,
                          const std::string& csv_path, int n)
-    : lcm_(lcm), buffer_(4096) {
-  const char* names[] = {"MOCAP", "CONTACT", "VALVE_CMD", "PLANT_STATE", "SIM_CLOCK", "RECORDER_ACK"};
-  for (int c = 0; c < static_cast<int>(Channel::kCount); ++c) channels_[c] = prefix + names[c];
+    : MessageOut(prefix), lcm_(lcm) {
   if (!log_path.empty()) {
-    log_ = std::make_unique<lcm::LogFile>(log_path, "w");
-    if (!log_->good()) throw std::runtime_error(log_path + ": cannot create the LCM log");
+    log_ = std::make_unique<EventLogWriter>(log_path);
   }
   if (!csv_path.empty()) {
     csv_ = std::fopen(csv_path.c_str(), "w");
@@ -34,20 +31,13 @@ MessageSink::~MessageSink() {
   if (csv_ != nullptr) std::fclose(csv_);
 }
 
-void MessageSink::deliver(Channel c, int size, int64_t log_utime, bool publish, bool log) {
+void MessageSink::deliver(Channel c, const uint8_t* data, int size, int64_t log_utime, bool publish,
+                          bool log) {
   const std::string& name = channel(c);
-  if (publish && lcm_ != nullptr && lcm_->publish(name, buffer_.data(), static_cast<unsigned>(size)) != 0) {
+  if (publish && lcm_ != nullptr && lcm_->publish(name, data, static_cast<unsigned>(size)) != 0) {
     throw std::runtime_error("cannot publish on " + name);
   }
-  if (log_ && log) {
-    lcm::LogEvent event;
-    event.eventnum = 0;  // numbered by the log writer
-    event.timestamp = log_utime;
-    event.channel = name;
-    event.datalen = size;
-    event.data = buffer_.data();
-    if (log_->writeEvent(&event) != 0) throw std::runtime_error("cannot write the LCM log");
-  }
+  if (log_ && log) log_->write(name, log_utime, data, size);
 }
 
 void MessageSink::csvRow(const plant::PlantTruth& t) {

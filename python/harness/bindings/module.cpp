@@ -13,6 +13,7 @@ void bindImpedance(py::module_& m);
 void bindPlant(py::module_& m);
 void bindController(py::module_& m);
 void bindCommissioning(py::module_& m);
+void bindClosedLoop(py::module_& m);
 }
 
 PYBIND11_MODULE(_core, m) {
@@ -33,4 +34,5 @@ PYBIND11_MODULE(_core, m) {
   softarm::bindPlant(m);
   softarm::bindController(m);
   softarm::bindCommissioning(m);
+  softarm::bindClosedLoop(m);
 }

@@ -20,6 +20,8 @@ __all__ += ["Controller", "commissioning_problem", "config_hash"]
 from softarm.simulate import Simulation, simulate  # noqa: E402 (needs _core)
 from softarm import lcmtypes  # noqa: E402,F401 (binds softarm.<type>_t to the LCM classes)
 __all__ += ["Simulation", "simulate"]
+from softarm.closed_loop import closed_loop  # noqa: E402 (the function: softarm.closed_loop(scenario, ...))
+__all__ += ["closed_loop"]
 from importlib.metadata import version as _version  # noqa: E402
 
 # One version: the package metadata's, which pyproject.toml takes from CMakeLists.txt's

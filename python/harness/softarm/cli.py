@@ -37,6 +37,9 @@ def _main(argv: list[str] | None) -> int:
     bench.add_argument("--valves", action="store_true",
                        help="instead, the valve bridge section (softarm.bench.valves): softarm-valves "
                             "against the libmodbus bench server, latency and highest cycle rate")
+    bench.add_argument("--closed-loop", action="store_true",
+                       help="instead, the in-process closed loop section (softarm.bench.closed_loop): "
+                            "softarm.closed_loop against the lockstep of the real processes")
     identify = sub.add_parser("identify", help="identify k, d, alpha per segment from a pulse-train "
                                                "log and write a robot config (or --excite: write one)")
     identify_command.add_arguments(identify)
@@ -90,6 +93,10 @@ def _main(argv: list[str] | None) -> int:
             from softarm.bench import valves as bench_valves
 
             return bench_valves.run_from_args(args)
+        if args.closed_loop:
+            from softarm.bench import closed_loop as bench_closed_loop
+
+            return bench_closed_loop.run_from_args(args)
         status = bench_report.run_from_args(args)
         if status == 0 and args.filter is None:
             from softarm.bench import core_sections

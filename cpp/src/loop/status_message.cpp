@@ -1,4 +1,4 @@
-#include "status_publisher.hpp"
+#include "status_message.hpp"
 
 #include <algorithm>
 #include <cstring>
@@ -25,7 +25,7 @@ const InputReport* controllerReport(const ControllerStatus& s, InputChannel chan
 }
 
 void setText(std::string& s, const char* text) {
-  s.assign(text, std::min(StatusPublisher::kMaxText, std::strlen(text)));
+  s.assign(text, std::min(StatusMessage::kMaxText, std::strlen(text)));
 }
 
 void copy(const Eigen::VectorXd& from, std::vector<double>& to) {
@@ -39,8 +39,7 @@ void copy2(const Eigen::Vector2d& from, double* to) {
 
 }  // namespace
 
-StatusPublisher::StatusPublisher(LcmBus& bus, std::string channel, int n, const CounterTable& table)
-    : bus_(bus), channel_(std::move(channel)), table_(table) {
+StatusMessage::StatusMessage(int n, const CounterTable& table) : table_(table) {
   softarm::controller_status_t& m = message_;
   m = softarm::controller_status_t{};
   m.num_segments = n;
@@ -78,8 +77,8 @@ StatusPublisher::StatusPublisher(LcmBus& bus, std::string channel, int n, const 
   m.num_transitions = 0;
 }
 
-bool StatusPublisher::publish(const Controller& controller, const LoopFigures& loop,
-                              const DaemonCounters& counters) {
+bool StatusMessage::encode(const Controller& controller, const LoopFigures& loop,
+                           const DaemonCounters& counters) {
   const ControllerStatus& s = controller.status();
   softarm::controller_status_t& m = message_;
   m.utime = s.utime;
@@ -172,9 +171,8 @@ bool StatusPublisher::publish(const Controller& controller, const LoopFigures& l
     setText(out.reason, tr.reason);
   }
 
-  const int size = m.getEncodedSize();
-  if (size > static_cast<int>(buffer_.size()) || m.encode(buffer_.data(), 0, size) != size) return false;
-  return bus_.publish(channel_, buffer_.data(), size);
+  size_ = m.getEncodedSize();
+  return size_ <= static_cast<int>(buffer_.size()) && m.encode(buffer_.data(), 0, size_) == size_;
 }
 
 }  // namespace softarm::daemon
