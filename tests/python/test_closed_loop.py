@@ -164,7 +164,7 @@ def test_overrides_and_seeds_reach_the_run(tmp_path):
     other_seed = softarm.closed_loop(path, "with_integral", {"seed": 7}, keep_events=True)
     assert other_seed.seed == 7 and other_seed.metrics["seed"] == 7
     mocap = lambda r: [d for c, _, d in r.events if c == "SOFTARM_MOCAP"]  # noqa: E731
-    assert len(mocap(other_seed)) == len(mocap(base)) and mocap(other_seed) != mocap(base)  # the noise
+    assert mocap(other_seed) != mocap(base)  # the noise (and which frames drop out)
     edited = softarm.closed_loop(path, "with_integral", {
         "tasks[0].amplitude": "pi/30",
         "controller_overrides.controller.status_rate": 25.0,
