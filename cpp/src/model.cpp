@@ -63,6 +63,10 @@ Data::Data(const Model& model)
       acc(2, model.n() + 1),
       force(2, model.n()),
       moment(model.n()),
+      aba_U(3, model.n()),
+      aba_D(model.n()),
+      aba_u(model.n()),
+      aba_c(2, model.n()),
       B(model.n(), model.n()),
       C(model.n(), model.n()),
       G(model.n()),
@@ -81,6 +85,10 @@ Data::Data(const Model& model)
   acc.setZero();
   force.setZero();
   moment.setZero();
+  aba_U.setZero();
+  aba_D.setZero();
+  aba_u.setZero();
+  aba_c.setZero();
   B.setZero();
   C.setZero();
   G.setZero();

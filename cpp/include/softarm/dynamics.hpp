@@ -45,7 +45,10 @@ const Eigen::VectorXd& gravityVector(const Model& model, Data& data,
 void computeAllTerms(const Model& model, Data& data, const Eigen::Ref<const Eigen::VectorXd>& q,
                      const Eigen::Ref<const Eigen::VectorXd>& dq);
 
-// ddq of the full model (elastic and damping terms included), into data.ddq.
+// ddq of the full model (elastic and damping terms included), into data.ddq,
+// dense: B formed (O(n^2)) and Cholesky-factored (O(n^3)). The reference for
+// the O(n) articulated-body recursion (articulated_body.hpp), which computes
+// the same ddq and is the faster one at every n measured so far.
 const Eigen::VectorXd& forwardDynamics(const Model& model, Data& data,
                                        const Eigen::Ref<const Eigen::VectorXd>& q,
                                        const Eigen::Ref<const Eigen::VectorXd>& dq,

@@ -74,6 +74,12 @@ struct Data {
   Eigen::Matrix2Xd force;  // (2, n) force on each mass point
   Eigen::VectorXd moment;  // (n) moment on each mass link
 
+  // Articulated-body forward dynamics (articulated_body.hpp), per segment i:
+  Eigen::Matrix3Xd aba_U;  // (3, n) coupling of ddq_i to frame i's acceleration (angular, x, y)
+  Eigen::VectorXd aba_D;   // (n) articulated inertia along the joint
+  Eigen::VectorXd aba_u;   // (n) joint force left after the subtree's bias
+  Eigen::Matrix2Xd aba_c;  // (2, n) velocity-product acceleration of frame i+1 over frame i
+
   // Outputs of the matrix-forming algorithms.
   Eigen::MatrixXd B;       // (n, n)
   Eigen::MatrixXd C;       // (n, n)
