@@ -1,8 +1,11 @@
-// Model terms and O(n) products, n = 1..100 (issue: foundation benchmark).
+// Model terms and O(n) products, n = 1..100 (issue: foundation benchmark);
+// forward dynamics (dense and articulated body) and inverse dynamics over
+// n = 1..128 with the small sizes dense, for the fits and the crossover (issue 15).
 #include <benchmark/benchmark.h>
 
 #include <random>
 
+#include "softarm/articulated_body.hpp"
 #include "softarm/dynamics.hpp"
 #include "softarm/kinematics.hpp"
 
@@ -87,8 +90,30 @@ void BM_ForwardDynamics(benchmark::State& st) {
   st.SetComplexityN(st.range(0));
 }
 
+// The articulated-body recursion: O(n), B never formed.
+void BM_ForwardDynamics_ABA(benchmark::State& st) {
+  State s(static_cast<int>(st.range(0)));
+  for (auto _ : st)
+    benchmark::DoNotOptimize(
+        softarm::articulatedBodyForwardDynamics(s.model, s.data, s.q, s.dq, s.a).data());
+  st.SetComplexityN(st.range(0));
+}
+
+void BM_InverseDynamics_On(benchmark::State& st) {
+  State s(static_cast<int>(st.range(0)));
+  const Eigen::Vector2d f(0.3, -0.2);
+  for (auto _ : st)
+    benchmark::DoNotOptimize(softarm::inverseDynamics(s.model, s.data, s.q, s.dq, s.a, f).data());
+  st.SetComplexityN(st.range(0));
+}
+
 void sizes(benchmark::internal::Benchmark* b) {
   for (int n : {1, 2, 5, 10, 20, 50, 100}) b->Arg(n);
+}
+
+// Dense where the two forward-dynamics algorithms cross, up to 128 for the fits.
+void dynamicsSizes(benchmark::internal::Benchmark* b) {
+  for (int n : {1, 2, 3, 4, 5, 6, 8, 10, 12, 16, 24, 32, 48, 64, 96, 128}) b->Arg(n);
 }
 
 }  // namespace
@@ -100,6 +125,8 @@ BENCHMARK(BM_Gravity)->Apply(sizes)->Complexity();
 BENCHMARK(BM_TipJacobian)->Apply(sizes)->Complexity();
 BENCHMARK(BM_BiasProduct_On)->Apply(sizes)->Complexity(benchmark::oN);
 BENCHMARK(BM_JacobianTransposeTimes_On)->Apply(sizes)->Complexity(benchmark::oN);
-BENCHMARK(BM_ForwardDynamics)->Apply(sizes)->Complexity();
+BENCHMARK(BM_ForwardDynamics)->Apply(dynamicsSizes)->Complexity();
+BENCHMARK(BM_ForwardDynamics_ABA)->Apply(dynamicsSizes)->Complexity(benchmark::oN);
+BENCHMARK(BM_InverseDynamics_On)->Apply(dynamicsSizes)->Complexity(benchmark::oN);
 
 BENCHMARK_MAIN();

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from softarm import cli
-from softarm.bench import report
+from softarm.bench import forward_dynamics, report
 from softarm.bench.markdown_sections import replace_section, update_section_file
 
 
@@ -72,7 +72,7 @@ def test_growth_exponent_uses_large_n_only():
 def results_with(all_terms_ns, linear_exponent):
     results = report.Results()
     results.cpp[("BM_AllTerms_BCGJ", 5)] = report.Measurement(all_terms_ns)
-    for name in report.LINEAR_FAMILIES:
+    for name in (*report.LINEAR_FAMILIES, *forward_dynamics.LINEAR_FAMILIES):
         for n in (10, 20, 50, 100):
             results.cpp[(name, n)] = report.Measurement(7.0 * n**linear_exponent)
     return results
@@ -80,11 +80,26 @@ def results_with(all_terms_ns, linear_exponent):
 
 def test_targets_follow_the_data():
     met = {t.description: t.status for t in report.evaluate_targets(results_with(950.0, 1.0))}
-    assert list(met.values()) == ["met", "met", "met"]
+    assert list(met.values()) == ["met"] * 5
     missed = [t.status for t in report.evaluate_targets(results_with(1050.0, 1.5))]
-    assert missed == ["not met", "not met", "not met"]
+    assert missed == ["not met"] * 5
     none = [t.status for t in report.evaluate_targets(report.Results())]
-    assert none == ["not measured"] * 3
+    assert none == ["not measured"] * 5
+    # The dynamics' limit is 1.1, the products' 1.2: an exponent between meets only the latter.
+    between = [t.status for t in report.evaluate_targets(results_with(950.0, 1.15))]
+    assert between == ["met", "met", "met", "not met", "not met"]
+
+
+def test_forward_dynamics_crossover_is_where_the_recursion_stays_faster():
+    dense = {1: 100.0, 2: 150.0, 4: 260.0, 8: 700.0, 16: 2000.0}
+    assert forward_dynamics.crossover(dense, {1: 90.0, 2: 160.0, 4: 250.0, 8: 400.0, 16: 800.0}) == 4
+    assert forward_dynamics.crossover(dense, {n: t / 2 for n, t in dense.items()}) == 1
+    assert forward_dynamics.crossover(dense, {n: 2 * t for n, t in dense.items()}) is None
+    assert forward_dynamics.crossover(dense, {}) is None
+    lines = forward_dynamics.comparison_lines(dense, {1: 90.0, 2: 160.0, 4: 250.0, 8: 400.0, 16: 800.0})
+    assert "| 8 | 700 | 400 | 1.75× |" in lines
+    assert any("faster from n = 4 on" in line for line in lines)
+    assert forward_dynamics.comparison_lines(dense, {}) == []
 
 
 def test_render_has_a_table_per_measured_term(tmp_path):

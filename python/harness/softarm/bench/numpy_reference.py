@@ -238,3 +238,13 @@ class NumpyArm:
         if f_ext is not None:
             rhs = rhs + jac.T @ np.asarray(f_ext, dtype=float)
         return np.linalg.solve(b, rhs)
+
+    def inverse_dynamics(self, q, dq, ddq, f_ext=None) -> np.ndarray:
+        """tau of B ddq + (C + D) dq + G + K q = tau + J^T f_ext, from the formed matrices."""
+        q = np.asarray(q, dtype=float)
+        dq = np.asarray(dq, dtype=float)
+        b, c, gravity, jac = self.all_terms(q, dq)
+        tau = b @ np.asarray(ddq, dtype=float) + c @ dq + gravity + self.damping * dq + self.stiffness * q
+        if f_ext is not None:
+            tau = tau - jac.T @ np.asarray(f_ext, dtype=float)
+        return tau

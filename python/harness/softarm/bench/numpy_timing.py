@@ -77,6 +77,9 @@ CASES: dict[str, Callable[[NumpyArm, BenchState], Callable[[], object]]] = {
     "BM_BiasProduct_On": lambda arm, s: lambda: arm.bias_product(s.q, s.dq, s.v, s.a),
     "BM_JacobianTransposeTimes_On": lambda arm, s: lambda: arm.jacobian_transpose_times(s.q, s.f),
     "BM_ForwardDynamics": lambda arm, s: lambda: arm.forward_dynamics(s.q, s.dq, s.a),
+    # The numpy side has one forward dynamics: the same call against both C++ algorithms.
+    "BM_ForwardDynamics_ABA": lambda arm, s: lambda: arm.forward_dynamics(s.q, s.dq, s.a),
+    "BM_InverseDynamics_On": lambda arm, s: lambda: arm.inverse_dynamics(s.q, s.dq, s.a, s.f),
 }
 
 

@@ -27,6 +27,7 @@ from typing import TextIO
 
 import numpy as np
 
+from softarm.bench import forward_dynamics as fd
 from softarm.bench import output as bench_output
 from softarm.bench.markdown_sections import update_section_file
 from softarm.commandline import UsageError, fail
@@ -61,6 +62,11 @@ FAMILIES = (
            "`jacobian(q).T @ f`"),
     Family("BM_ForwardDynamics", "Forward dynamics q̈", "`forwardDynamics`: O(n) products, B, Cholesky",
            "`forward_dynamics`: B, C, G formed, `np.linalg.solve`"),
+    Family("BM_ForwardDynamics_ABA", "Forward dynamics q̈, articulated body",
+           "`articulatedBodyForwardDynamics`: O(n) articulated-body recursion, B never formed",
+           "`forward_dynamics`: B, C, G formed, `np.linalg.solve`"),
+    Family("BM_InverseDynamics_On", "Inverse dynamics τ", "`inverseDynamics`: O(n) recursion",
+           "`inverse_dynamics`: B, C, G, J formed, then products"),
 )
 FAMILY_BY_NAME = {f.name: f for f in FAMILIES}
 
@@ -242,6 +248,16 @@ class Target:
     status: str  # "met", "not met", "not measured"
 
 
+def _linear_target(results: Results, name: str, limit: float) -> Target:
+    exponent = growth_exponent(family_times(results.cpp, name))
+    return Target(
+        f"{FAMILY_BY_NAME[name].title} in O(n) (`{name}`): fitted exponent of time vs n "
+        f"(log-log least squares, n ≥ {FIT_MIN_N}) ≤ {limit}",
+        "—" if exponent is None else f"{exponent:.2f}",
+        "not measured" if exponent is None else ("met" if exponent <= limit else "not met"),
+    )
+
+
 def evaluate_targets(results: Results) -> list[Target]:
     targets = []
     all_terms = results.cpp.get(("BM_AllTerms_BCGJ", ALL_TERMS_N))
@@ -252,15 +268,8 @@ def evaluate_targets(results: Results) -> list[Target]:
         "not measured" if all_terms is None
         else ("met" if all_terms.median_ns <= ALL_TERMS_LIMIT_NS else "not met"),
     ))
-    for name in LINEAR_FAMILIES:
-        exponent = growth_exponent(family_times(results.cpp, name))
-        targets.append(Target(
-            f"{FAMILY_BY_NAME[name].title} in O(n) (`{name}`): fitted exponent of time vs n "
-            f"(log-log least squares, n ≥ {FIT_MIN_N}) ≤ {LINEAR_EXPONENT_LIMIT}",
-            "—" if exponent is None else f"{exponent:.2f}",
-            "not measured" if exponent is None
-            else ("met" if exponent <= LINEAR_EXPONENT_LIMIT else "not met"),
-        ))
+    targets += [_linear_target(results, name, LINEAR_EXPONENT_LIMIT) for name in LINEAR_FAMILIES]
+    targets += [_linear_target(results, name, fd.EXPONENT_LIMIT) for name in fd.LINEAR_FAMILIES]
     return targets
 
 
@@ -422,6 +431,8 @@ def render(results: Results, build_dir: Path, settings: RunSettings, benchmark_f
         out.append(f"| {fam.title} (`{fam.name}`) | {'—' if pc is None else f'{pc:.2f}'} | "
                    f"{'—' if pn is None else f'{pn:.2f}'} |")
     out.append("")
+    out += fd.comparison_lines(family_times(results.cpp, fd.DENSE),
+                               family_times(results.cpp, fd.ARTICULATED))
 
     for fam in FAMILIES:
         sizes = sorted(n for (f, n) in results.cpp if f == fam.name)
