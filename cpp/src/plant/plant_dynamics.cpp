@@ -4,6 +4,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "softarm/articulated_body.hpp"
 #include "softarm/dynamics.hpp"
 #include "softarm/frame_forces.hpp"
 #include "softarm/kinematics.hpp"
@@ -22,6 +23,16 @@ PressureLimits limitsOf(const PlantConfig& c) {
   l.slew_rate = 0.0;
   return l;
 }
+
+// Forward dynamics by the articulated-body recursion (O(n)) from this many
+// segments on, by the dense B + Cholesky (forwardDynamicsAtGeometry) below it.
+// Measured with cpp/bench/model_bench.cpp (BM_ForwardDynamics against
+// BM_ForwardDynamics_ABA, `softarm bench`, crossover line of the model section)
+// and with thread CPU time on a busy 2-core machine (issue 15): the recursion
+// was faster at every n from 1 (113 ns against 198 ns at n = 1, 493 against 809
+// at n = 5, 12 us against 252 us at n = 128), so it is used throughout; raise
+// this if a quiet measurement ever shows the dense solve ahead at small n.
+constexpr int kArticulatedBodyFromSegments = 1;
 
 // The chambers' pressure model: the lag toward the command, or (coupled to a
 // valve terminal) the terminal's pressures as given.
@@ -141,7 +152,10 @@ void PlantDynamics::derivatives(double t, const double* y, double* ydot) {
     }
   }
   if (external) tau_ += frameForcesTransposeTimesAtGeometry(model_, data_, forces_);
-  const Eigen::VectorXd& ddq = forwardDynamicsAtGeometry(model_, data_, q, dq, tau_);
+  const Eigen::VectorXd& ddq =
+      n_ >= kArticulatedBodyFromSegments
+          ? articulatedBodyForwardDynamicsAtGeometry(model_, data_, q, dq, tau_)
+          : forwardDynamicsAtGeometry(model_, data_, q, dq, tau_);
   for (int i = 0; i < n_; ++i) {
     ydot[i] = dq[i];
     ydot[n_ + i] = ddq[i];

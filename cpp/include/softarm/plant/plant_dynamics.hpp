@@ -4,7 +4,8 @@
 // b_2, ...]). CVODE integrates y = [q, dq]:
 //
 //   dq/dt  = dq
-//   ddq/dt = forwardDynamics(q, dq, tau_act + tau_fric + tau_contact)   (the core's)
+//   ddq/dt = forwardDynamics(q, dq, tau_act + tau_fric + tau_contact)   (the core's,
+//            by the articulated-body recursion or the dense solve, plant_dynamics.cpp)
 //
 // tau_act = alpha (p_a - p_b) through PressureMapping::torqueFromPressures
 // and p(t) from the valve lag toward the held, clamped command (valve_lag.hpp:
