@@ -48,26 +48,33 @@ std::vector<State> states(int n, std::mt19937& rng) {
 // plain relative difference of ddq grows with cond(B) (about 1e9 at n = 128 for
 // these arms), and it is the dense Cholesky solve that loses those digits: its
 // inverse-dynamics residual is 100x the recursion's there (next test).
+struct Difference {
+  double scaled;  // as above
+  double plain;   // ||ddq - ddq_dense|| / (1 + ||ddq_dense||)
+};
+
+Difference againstDense(const softarm::Model& model, const State& s) {
+  softarm::Data dense(model), aba(model);
+  const Eigen::VectorXd ref = softarm::forwardDynamics(model, dense, s.q, s.dq, s.tau, s.f);
+  const Eigen::VectorXd ddq = softarm::articulatedBodyForwardDynamics(model, aba, s.q, s.dq, s.tau, s.f);
+  const Eigen::MatrixXd B = softarm::inertiaMatrix(model, dense, s.q);
+  const double size = 1.0 + ref.lpNorm<Eigen::Infinity>();
+  return {(B * (ddq - ref)).lpNorm<Eigen::Infinity>() / (B.lpNorm<Eigen::Infinity>() * size),
+          (ddq - ref).lpNorm<Eigen::Infinity>() / size};
+}
+
 TEST(ArticulatedBody, EqualsDenseForwardDynamicsUpTo128Segments) {
   std::mt19937 rng(1500);
   double worst = 0.0;
   for (int n = 1; n <= 128; ++n) {
     softarm::Model model(randomParameters(n, rng));
-    softarm::Data dense(model), aba(model);
     for (const State& s : states(n, rng)) {
-      const Eigen::VectorXd ref = softarm::forwardDynamics(model, dense, s.q, s.dq, s.tau, s.f);
-      const Eigen::VectorXd ddq =
-          softarm::articulatedBodyForwardDynamics(model, aba, s.q, s.dq, s.tau, s.f);
-      const Eigen::MatrixXd B = softarm::inertiaMatrix(model, dense, s.q);
-      const double err = (B * (ddq - ref)).lpNorm<Eigen::Infinity>() /
-                         (B.lpNorm<Eigen::Infinity>() * (1.0 + ref.lpNorm<Eigen::Infinity>()));
-      worst = std::max(worst, err);
-      EXPECT_LE(err, kTolerance) << "n " << n << ", " << s.name;
+      const Difference d = againstDense(model, s);
+      worst = std::max(worst, d.scaled);
+      EXPECT_LE(d.scaled, kTolerance) << "n " << n << ", " << s.name;
       // Where B is well conditioned the accelerations themselves agree.
       if (n <= 8) {
-        EXPECT_LE((ddq - ref).lpNorm<Eigen::Infinity>(),
-                  kTolerance * (1.0 + ref.lpNorm<Eigen::Infinity>()))
-            << "n " << n << ", " << s.name;
+        EXPECT_LE(d.plain, kTolerance) << "n " << n << ", " << s.name;
       }
     }
   }
@@ -103,15 +110,8 @@ TEST(ArticulatedBody, WithoutGravityInertiaOrDampingToo) {
     p.damping.setZero();
     p.stiffness.setZero();
     softarm::Model model(p);
-    softarm::Data dense(model), aba(model);
     for (const State& s : states(n, rng)) {
-      const Eigen::VectorXd ref = softarm::forwardDynamics(model, dense, s.q, s.dq, s.tau, s.f);
-      const Eigen::VectorXd ddq =
-          softarm::articulatedBodyForwardDynamics(model, aba, s.q, s.dq, s.tau, s.f);
-      const Eigen::MatrixXd B = softarm::inertiaMatrix(model, dense, s.q);
-      EXPECT_LE((B * (ddq - ref)).lpNorm<Eigen::Infinity>(),
-                kTolerance * B.lpNorm<Eigen::Infinity>() * (1.0 + ref.lpNorm<Eigen::Infinity>()))
-          << "n " << n << ", " << s.name;
+      EXPECT_LE(againstDense(model, s).scaled, kTolerance) << "n " << n << ", " << s.name;
     }
   }
 }
