@@ -317,6 +317,9 @@ def test_products_equal_matrices(n):
         res_scale = np.max(np.abs(B) @ np.abs(ddq) + np.abs(C + D) @ np.abs(dq) + np.abs(G)
                            + np.abs(K @ q) + np.abs(tau) + np.abs(J.T) @ np.abs(f))
         assert_rel(lhs, rhs, "equation of motion residual", 1e-10, res_scale)
+        ddq_aba = m.articulated_body_forward_dynamics(q, dq, tau, f)
+        assert_rel(B @ ddq_aba + (C + D) @ dq + G + K @ q, rhs,
+                   "articulated-body equation of motion residual", 1e-10, res_scale)
         tau_id = m.inverse_dynamics(q, dq, a, f)
         assert_rel(tau_id, B @ a + (C + D) @ dq + G + K @ q - J.T @ f, "inverse dynamics",
                    1e-10, res_scale)
@@ -399,6 +402,7 @@ def _calls(m):
         ("bias_product", {"q": z, "dq": z, "v": z, "a": z}),
         ("jacobian_transpose_times", {"q": z, "f": f2}),
         ("forward_dynamics", {"q": z, "dq": z, "tau": z, "f_ext": f2}),
+        ("articulated_body_forward_dynamics", {"q": z, "dq": z, "tau": z, "f_ext": f2}),
         ("inverse_dynamics", {"q": z, "dq": z, "ddq": z, "f_ext": f2}),
     ]
 

@@ -5,6 +5,7 @@
 
 #include "model_args.hpp"
 #include "numpy_args.hpp"
+#include "softarm/articulated_body.hpp"
 #include "softarm/dynamics.hpp"
 #include "softarm/kinematics.hpp"
 #include "softarm/model.hpp"
@@ -175,7 +176,15 @@ All arrays are float64; q, dq have one entry per segment.)doc")
                                                     s.q(tau, "tau"), force2(f_ext, "f_ext")));
            },
            py::arg("q"), py::arg("dq"), py::arg("tau"), py::arg("f_ext") = py::none(),
-           "ddq of B ddq + (C + D) dq + G + K q = tau + J^T f_ext.")
+           "ddq of B ddq + (C + D) dq + G + K q = tau + J^T f_ext (B formed and factored).")
+      .def("articulated_body_forward_dynamics",
+           [](PyModel& s, const py::object& q, const py::object& dq, const py::object& tau,
+              const py::object& f_ext) {
+             return Eigen::VectorXd(articulatedBodyForwardDynamics(
+                 s.model, s.data, s.q(q, "q"), s.q(dq, "dq"), s.q(tau, "tau"), force2(f_ext, "f_ext")));
+           },
+           py::arg("q"), py::arg("dq"), py::arg("tau"), py::arg("f_ext") = py::none(),
+           "The same ddq in O(n) by the articulated-body recursion, B never formed.")
       .def("inverse_dynamics",
            [](PyModel& s, const py::object& q, const py::object& dq, const py::object& ddq,
               const py::object& f_ext) {
