@@ -62,6 +62,11 @@ def _main(argv: list[str] | None) -> int:
     export = sub.add_parser("export", help="a log as MCAP (Foxglove, PlotJuggler) or CSV/Parquet tables "
                                            "per channel (README: Export)")
     export_command.add_arguments(export)
+    from softarm.sweep import command as sweep_command
+
+    sweep = sub.add_parser("sweep", help="a study (config/sweeps/NAME.yaml or a file): many closed-loop runs "
+                                         "of one scenario run on Dask, a Parquet table and summary plots")
+    sweep_command.add_arguments(sweep)
     args = parser.parse_args(argv)
     if args.command in harness_cli.COMMANDS:
         return harness_cli.run(args)
@@ -79,6 +84,8 @@ def _main(argv: list[str] | None) -> int:
         return view_command.run_from_args(args)
     if args.command == "export":
         return export_command.run_from_args(args)
+    if args.command == "sweep":
+        return sweep_command.run_from_args(args)
     if args.command == "commission":
         return commission_command.run_from_args(args)
     if args.command == "bench":
