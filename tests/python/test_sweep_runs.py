@@ -88,3 +88,35 @@ def test_plots(tables, tmp_path):
     assert sorted(p.name for p in written) == ["metric_E.png", "pass_rate.png"]
     for p in written:
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_the_collectable_metrics_are_the_harness_metrics(tables):
+    """softarm.sweep.study.METRICS names what the harness's evaluation of a run gives."""
+    import json
+
+    from softarm.sweep.study import METRICS
+
+    _, serial, _ = tables
+    metrics = json.loads((serial.directory / "runs" / "00000" / "with_integral" / "metrics.json").read_text())
+    assert set(METRICS["curvature"]) <= set(metrics)
+
+
+def test_in_process_rows_equal_lockstep_rows(tables, tmp_path):
+    """The default engine (softarm.closed_loop, bit-identical to the lockstep) gives the
+    lockstep's metrics and checks, and the same runs fail."""
+    from softarm.sweep.engines import in_process_available
+
+    if not in_process_available():
+        pytest.skip("softarm.closed_loop is not in this build")
+    study, serial, _ = tables
+    study.engine = "in_process"
+    try:
+        in_process = run_study(study, tmp_path / "in_process", serial=True, say=lambda _line: None)
+    finally:
+        study.engine = "lockstep"
+    a = read_table(serial.table)
+    b = read_table(in_process.table)
+    compared = [c for c in a.columns if c.startswith(("param:", "scale:", "metric:", "check:"))]
+    compared += ["run", "seed", "passed"]
+    pd.testing.assert_frame_equal(a[compared], b[compared])
+    assert list(a["error"].isna()) == list(b["error"].isna())

@@ -95,7 +95,8 @@ def _run(args: argparse.Namespace) -> int:
         from softarm.sweep.plots import plot_study
         from softarm.sweep.results import read_table
 
-        varied = (["scenario_run"] if len(study.runs) > 1 else []) + study.parameters()
+        varied = ((["scenario_run"] if len(study.runs) > 1 else []) + study.parameters()
+                  + (["seed"] if study.seeds and len(study.seeds) > 1 else []))
         result.plots = plot_study(read_table(result.table), varied, study.metrics, directory / "plots")
     ok = result.total - result.failed
     print(f"{result.total} runs in {result.wall_seconds:.1f} s ({result.total / result.wall_seconds:.2f} runs/s, "

@@ -19,14 +19,18 @@ import numpy as np
 __all__ = ["axis_of", "plot_study"]
 
 _MAX_CATEGORIES = 12
+_OWN_COLUMNS = ("scenario_run", "seed")
 _BINS = 8
 
 
 def axis_of(frame, path: str) -> Tuple[np.ndarray, str, List[str]]:
-    """(x per row, axis label, category names or []). `path` is a varied dotted path, or
-    scenario_run (a study over several runs of the scenario)."""
-    column = path if path == "scenario_run" else f"scale:{path}" if f"scale:{path}" in frame else f"param:{path}"
-    label = f"{path} (factor)" if column.startswith("scale:") else path
+    """(x per row, axis label, category names or []). `path` is a varied dotted path, or a
+    column of the table itself: scenario_run (a study over several runs), seed."""
+    column = (path if path in _OWN_COLUMNS else f"scale:{path}" if f"scale:{path}" in frame
+              else f"param:{path}")
+    # The override map's prefix says nothing the config key does not: "plant: robot.stiffness".
+    short = path.replace("controller_overrides.", "controller: ", 1).replace("plant_overrides.", "plant: ", 1)
+    label = f"{short} (factor)" if column.startswith("scale:") else short
     values = list(frame[column])
     if any(isinstance(v, str) for v in values):
         names = sorted({str(v) for v in values})
@@ -61,27 +65,27 @@ def plot_study(frame, parameters: List[str], metrics: List[str], directory: Path
         y = _numeric_metric(frame[ok], f"metric:{m}") if ok.any() else None
         if y is None:
             continue  # vectors, strings: in the table, not plotted
-        fig, panels = plt.subplots(1, len(parameters), figsize=(4.2 * len(parameters), 3.4), squeeze=False)
+        fig, panels = plt.subplots(1, len(parameters), figsize=(max(6.0, 4.6 * len(parameters)), 3.6), squeeze=False)
         for ax, p in zip(panels[0], parameters):
             x, label, names = axes[p]
             x = x[ok]
             good = passed[ok]
             ax.scatter(x[good], y[good], s=16, color="tab:blue", label="passed")
             ax.scatter(x[~good], y[~good], s=16, color="tab:red", marker="x", label="failed")
-            ax.set_xlabel(label)
+            ax.set_xlabel(label, fontsize=8)
             ax.set_ylabel(m)
             if names:
                 ax.set_xticks(range(len(names)), names)
             ax.grid(alpha=0.3)
         panels[0][0].legend(fontsize=8)
-        fig.suptitle(f"{m} ({int(ok.sum())} runs)")
+        fig.suptitle(f"{m} ({int(ok.sum())} runs)", fontsize=10)
         fig.tight_layout()
         path = directory / f"metric_{m}.png"
         fig.savefig(path, dpi=100)
         plt.close(fig)
         written.append(path)
     if len(frame):
-        fig, panels = plt.subplots(1, len(parameters), figsize=(4.2 * len(parameters), 3.4), squeeze=False)
+        fig, panels = plt.subplots(1, len(parameters), figsize=(max(6.0, 4.6 * len(parameters)), 3.6), squeeze=False)
         for ax, p in zip(panels[0], parameters):
             x, label, names = axes[p]
             centres, rates, counts = _pass_rate(x, passed)
@@ -90,12 +94,13 @@ def plot_study(frame, parameters: List[str], metrics: List[str], directory: Path
                 ax.annotate(str(k), (c, r), textcoords="offset points", xytext=(0, 5), fontsize=7,
                             ha="center")
             ax.set_ylim(-0.05, 1.1)
-            ax.set_xlabel(label)
+            ax.set_xlabel(label, fontsize=8)
             ax.set_ylabel("pass rate")
             if names:
                 ax.set_xticks(range(len(names)), names)
             ax.grid(alpha=0.3)
-        fig.suptitle(f"pass rate ({int(passed.sum())}/{len(frame)} runs passed; numbers: runs per point)")
+        fig.suptitle(f"pass rate: {int(passed.sum())}/{len(frame)} runs passed (numbers: runs per point)",
+                     fontsize=10)
         fig.tight_layout()
         path = directory / "pass_rate.png"
         fig.savefig(path, dpi=100)
