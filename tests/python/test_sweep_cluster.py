@@ -92,6 +92,8 @@ def test_a_study_on_a_separately_started_cluster(cluster, tmp_path):
     # The runs ran in the cluster's worker processes, not in the sweep's.
     pids = {int(w.rsplit(":", 1)[1]) for w in t["worker"]}
     assert pids <= worker_pids and p.pid not in pids
+    # Both workers ran lockstep runs (each in a network namespace of its own, side by side).
+    assert len(pids) == 2
     # Progress on stderr: runs done of the total.
     assert re.search(r"4/4 runs", stderr)
     assert sorted(f.name for f in (out / "plots").iterdir()) == ["metric_E.png", "pass_rate.png"]

@@ -165,3 +165,8 @@ def test_the_shipped_studies_load():
     for name, runs in (("integral_gain_x_stiffness", 60), ("impedance_gains_x_surface", 24)):
         study = load_study(REPO / "config" / "sweeps" / f"{name}.yaml")
         assert count(study) == runs
+
+
+def test_a_list_of_runs_alone_is_a_study(tmp_path):
+    study = load_study(write(tmp_path, {"run": ["wall", "circle"], "metrics": ["arrival_time"]}, SURFACE))
+    assert [(p.index, p.run, p.parameters) for p in expand(study)] == [(0, "wall", {}), (1, "circle", {})]

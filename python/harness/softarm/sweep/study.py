@@ -190,8 +190,9 @@ def load_study(path: "os.PathLike[str] | str") -> Study:
             raise ScenarioError(f"{source}: overrides.{p}: also varied; fix it or vary it, not both")
     if seeds is not None and "seed" in varied + list(overrides):
         root.fail("seeds", "the key `seed` is also set as a parameter or override: give the seeds once")
-    if not (grid or points or random or seeds):
-        raise ScenarioError(f"{source}: (document): nothing varies: give grid, list, random or seeds")
+    if not (grid or points or random or seeds or len(runs) > 1):
+        raise ScenarioError(f"{source}: (document): nothing varies: give grid, list, random, seeds or a list "
+                            f"of runs")
     # The paths and values of the study's first point, checked like a scenario file now.
     from softarm.sweep.sampling import expand
 
