@@ -62,7 +62,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 import yaml
 
 __all__ = ["ACCEPTANCE_KEYS", "ConfigSection", "EXPERIMENTS", "Run", "Scenario", "ScenarioError", "TaskSpec",
-           "load_scenario", "load_scenario_document", "override_run"]
+           "load_scenario", "load_scenario_document", "name_and_description", "override_run", "read_document"]
 
 EXPERIMENTS = ("curvature", "surface", "identification")
 TASK_MODES = ("curvature", "impedance", "pressure", "pressure_pulses", "hold", "idle", "reset_fault")
@@ -285,16 +285,31 @@ class Scenario:
 def load_scenario(path: "os.PathLike[str] | str") -> Scenario:
     """Reads and checks a scenario file (ScenarioError names the key on any problem)."""
     path = Path(path).resolve()
+    return load_scenario_document(read_document(path), path)
+
+
+def read_document(path: Path) -> Any:
+    """The parsed YAML of a file; ScenarioError if it cannot be read or parsed."""
     source = str(path)
     try:
         text = path.read_text()
     except OSError as e:
         raise ScenarioError(f"{source}: cannot read: {e.strerror}") from None
     try:
-        document = yaml.safe_load(text)
+        return yaml.safe_load(text)
     except yaml.YAMLError as e:
         raise ScenarioError(f"{source}: not valid YAML: {e}") from None
-    return load_scenario_document(document, path)
+
+
+def name_and_description(root: "_Section") -> Tuple[str, str]:
+    """The `name` (it names directories) and the optional free-text `description`."""
+    name = root.string("name")
+    if not all(c.isalnum() or c in "_-." for c in name):
+        root.fail("name", f"must be letters, digits, _ - . only (it names directories), got {name!r}")
+    description = root.raw("description", "")
+    if not isinstance(description, str):
+        root.fail("description", "must be a string")
+    return name, description
 
 
 def load_scenario_document(document: Any, path: "os.PathLike[str] | str") -> Scenario:
@@ -303,12 +318,7 @@ def load_scenario_document(document: Any, path: "os.PathLike[str] | str") -> Sce
     path = Path(path).resolve()
     source = str(path)
     root = _Section(document, "", source)
-    name = root.string("name")
-    if not all(c.isalnum() or c in "_-." for c in name):
-        root.fail("name", f"must be letters, digits, _ - . only (it names directories), got {name!r}")
-    description = root.raw("description", "")
-    if not isinstance(description, str):
-        root.fail("description", "must be a string")
+    name, description = name_and_description(root)
     experiment = root.choice("experiment", EXPERIMENTS)
     controller = _config_path(root, "controller", path.parent)
     plant = _config_path(root, "plant", path.parent)

@@ -42,7 +42,7 @@ from typing import Any, Dict, List, Optional, Tuple
 import yaml
 
 from softarm.scenario import (ConfigSection, Scenario, ScenarioError, _number, _path_parts, load_scenario,
-                              load_scenario_document, override_run)
+                              load_scenario_document, name_and_description, override_run, read_document)
 
 __all__ = ["DISTRIBUTIONS", "ENGINES", "METRICS", "Axis", "RandomParameter", "Study", "base_value",
            "load_study"]
@@ -125,19 +125,9 @@ class Study:
 def load_study(path: "os.PathLike[str] | str") -> Study:
     path = Path(path).resolve()
     source = str(path)
-    try:
-        document = yaml.safe_load(path.read_text())
-    except OSError as e:
-        raise ScenarioError(f"{source}: cannot read: {e.strerror}") from None
-    except yaml.YAMLError as e:
-        raise ScenarioError(f"{source}: not valid YAML: {e}") from None
+    document = read_document(path)
     root = ConfigSection(document, "", source)
-    name = root.string("name")
-    if not all(c.isalnum() or c in "_-." for c in name):
-        root.fail("name", f"must be letters, digits, _ - . only (it names a directory), got {name!r}")
-    description = root.raw("description", "")
-    if not isinstance(description, str):
-        root.fail("description", "must be a string")
+    name, description = name_and_description(root)
     scenario_file = (path.parent / root.string("scenario")).resolve()
     if not scenario_file.is_file():
         root.fail("scenario", f"no such file: {scenario_file}")
