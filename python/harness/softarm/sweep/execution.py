@@ -60,7 +60,8 @@ def run_study(study: Study, directory: Path, workers: Optional[int] = None, sche
     """Runs every point of the study; rows in directory/results.parquet."""
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(study.path, directory / "study.yaml")
+    if (directory / "study.yaml").resolve() != study.path.resolve():  # --out beside the file itself
+        shutil.copyfile(study.path, directory / "study.yaml")
     tasks = tasks_of(study, directory)
     table = ResultsTable(directory / "results.parquet", study.parameters(), study.scaled(), study.metrics,
                          every=write_every)
