@@ -99,6 +99,9 @@ def test_the_collectable_metrics_are_the_harness_metrics(tables):
     _, serial, _ = tables
     metrics = json.loads((serial.directory / "runs" / "00000" / "with_integral" / "metrics.json").read_text())
     assert set(METRICS["curvature"]) <= set(metrics)
+    # Evaluated: the run's logs are gone (no --keep-logs), its configs stay.
+    run = serial.directory / "runs" / "00000" / "with_integral"
+    assert not list(run.glob("*.lcmlog")) and (run / "controller.yaml").is_file()
 
 
 def test_in_process_rows_equal_lockstep_rows(tables, tmp_path):

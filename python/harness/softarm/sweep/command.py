@@ -32,6 +32,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=None,
                    help="the study's directory (default: runs/<timestamp>-sweep-<name>/)")
     p.add_argument("--no-plots", action="store_true", help="the table only")
+    p.add_argument("--keep-logs", action="store_true",
+                   help="lockstep: keep every run's bus and plant logs (default: only a failed run's)")
 
 
 def study_path(name_or_path: str) -> Path:
@@ -89,7 +91,7 @@ def _run(args: argparse.Namespace) -> int:
           f"files: {directory}/")
     load_before = os.getloadavg()
     result = run_study(study, directory, workers=args.workers or os.cpu_count(), scheduler=args.scheduler,
-                       serial=args.serial)
+                       serial=args.serial, keep_logs=args.keep_logs)
     _write_summary(result, args, load_before)
     if not args.no_plots:
         from softarm.sweep.plots import plot_study

@@ -33,6 +33,7 @@ class RunTask:
     engine: str
     metrics: List[str]
     directory: Optional[Path]   # lockstep: where the run's files go
+    keep_logs: bool = False     # lockstep: keep a finished run's .lcmlog files (~1 MB per simulated s)
 
 
 def in_process_available() -> bool:
@@ -84,6 +85,9 @@ def _lockstep(scenario: Scenario, task: RunTask):
     directory = task.directory / f"{task.point.index:05d}"
     result = harness.run(scenario, directory=directory)
     run = result.runs[task.point.run]
+    if not task.keep_logs:  # evaluated: the configs and metrics.json stay; a failed run keeps its logs
+        for log in directory.glob("*/*.lcmlog"):
+            log.unlink()
     return run.metrics, result.checks, run.sim_seconds
 
 

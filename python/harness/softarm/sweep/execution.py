@@ -48,21 +48,22 @@ class StudyResult:
         return sum(1 for r in self.rows if r.get("passed"))
 
 
-def tasks_of(study: Study, directory: Path, points: Optional[List[Point]] = None) -> List[RunTask]:
+def tasks_of(study: Study, directory: Path, points: Optional[List[Point]] = None,
+             keep_logs: bool = False) -> List[RunTask]:
     points = expand(study) if points is None else points
-    return [RunTask(study.scenario, p, study.engine, study.metrics, directory / "runs")
+    return [RunTask(study.scenario, p, study.engine, study.metrics, directory / "runs", keep_logs)
             for p in points]
 
 
 def run_study(study: Study, directory: Path, workers: Optional[int] = None, scheduler: Optional[str] = None,
               serial: bool = False, progress: TextIO = sys.stderr, say=print,
-              write_every: float = 2.0) -> StudyResult:
+              write_every: float = 2.0, keep_logs: bool = False) -> StudyResult:
     """Runs every point of the study; rows in directory/results.parquet."""
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     if (directory / "study.yaml").resolve() != study.path.resolve():  # --out beside the file itself
         shutil.copyfile(study.path, directory / "study.yaml")
-    tasks = tasks_of(study, directory)
+    tasks = tasks_of(study, directory, keep_logs=keep_logs)
     table = ResultsTable(directory / "results.parquet", study.parameters(), study.scaled(), study.metrics,
                          every=write_every)
     bar = Progress(len(tasks), progress)
