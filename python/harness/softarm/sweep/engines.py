@@ -43,7 +43,8 @@ def in_process_available() -> bool:
 
 
 def execute(task: RunTask) -> Dict[str, Any]:
-    """The run's row (softarm.sweep.results.COLUMNS): never raises for the run's own failure."""
+    """The run's row (the columns of softarm.sweep.results): never raises for the run's own
+    failure (only for Ctrl-C)."""
     started = time.monotonic()
     row = row_head(task.point)
     row["worker"] = f"{socket.gethostname()}:{os.getpid()}"
@@ -80,8 +81,8 @@ def row_head(point: Point) -> Dict[str, Any]:
 def _lockstep(scenario: Scenario, task: RunTask):
     from softarm.harness import Harness
 
-    lines: List[str] = []
-    harness = Harness(progress=lines.append, network_mode="auto", plots=False)
+    # Quiet: a run's phases are in its directory and its failure in the row's error.
+    harness = Harness(progress=lambda _line: None, network_mode="auto", plots=False)
     directory = task.directory / f"{task.point.index:05d}"
     result = harness.run(scenario, directory=directory)
     run = result.runs[task.point.run]
