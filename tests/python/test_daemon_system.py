@@ -197,6 +197,8 @@ def test_wall_clock_status_fields_and_timing(session, tmp_path):
     # MODE_CURVATURE; two seconds of 1 kHz deadlines, each a tick or a counted
     # overrun (a stalled machine skips deadlines: the overrun check below).
     assert end.task_mode == 1 and end.tick + end.overruns > 2000
+    k = counters(end)  # the phase lock's state: reported (whether it locked depends on the load)
+    assert k["loop.phase_locked"] in (0, 1) and k["loop.phase_locks"] >= k["loop.phase_unlocks"] >= 0, k
     assert 0.0 <= end.mocap_age < 1.0  # fresh: within the (relaxed) timeout
     assert end.transitions_total >= end.num_transitions == len(end.transitions) >= 1
     assert end.transitions[-1].reason == "task CURVATURE"
@@ -213,10 +215,16 @@ def test_wall_clock_status_fields_and_timing(session, tmp_path):
     # Overruns: in wall mode seq counts ticks and utime the deadlines, so the
     # deadlines skipped show in the command stream as utime steps of more than
     # one period between consecutive seqs; they must add up to the counter.
+    # The phase lock to the mocap (docs/TIME.md) moves a deadline by at most
+    # 1 % of a period: a step is a whole number of periods within that, never
+    # two deadlines closer than 0.99 periods.
     cmds = sorted((c for c in session.commands if start.utime <= c.utime <= end.utime), key=lambda c: c.seq)
     pairs = [(a, b) for a, b in zip(cmds, cmds[1:]) if b.seq == a.seq + 1]
     assert len(pairs) > 0.9 * (end.tick - start.tick), "the test lost too many commands to judge"
-    skipped = sum((b.utime - a.utime) // PERIOD_US - 1 for a, b in pairs)
+    steps = [b.utime - a.utime for a, b in pairs]
+    assert min(steps) >= 0.99 * PERIOD_US, min(steps)
+    assert all(abs(d - round(d / PERIOD_US) * PERIOD_US) <= 0.01 * PERIOD_US for d in steps), steps
+    skipped = sum(round((b.utime - a.utime) / PERIOD_US) - 1 for a, b in pairs)
     if len(pairs) == len(cmds) - 1:  # none lost: exact
         assert skipped == end.overruns - start.overruns, (skipped, start.overruns, end.overruns)
     else:

@@ -29,6 +29,16 @@ constexpr std::pair<Input, InputChannel> kControllerInputs[] = {
     {Input::kValves, InputChannel::kValves},
 };
 
+// The lock's settings for the daemon's rate: the defaults of PhaseLockParams
+// (margin, jitter limits), scaled to the period where they are a share of it.
+PhaseLockParams phaseLockParams(double rate) {
+  PhaseLockParams p;
+  p.period_ns = std::llround(1e9 / rate);
+  p.max_step_ns = p.period_ns / 100;
+  p.lost_after_ns = std::max<int64_t>(p.lost_after_ns, 4 * p.period_ns);
+  return p;
+}
+
 }  // namespace
 
 ControlLoop::ControlLoop(const DaemonConfig& config, ClockMode clock, LcmBus& bus, SdNotifier& notifier)
@@ -44,6 +54,7 @@ ControlLoop::ControlLoop(const DaemonConfig& config, ClockMode clock, LcmBus& bu
               &last_now_utime_),
       commands_(bus, channels_.valve_cmd, n_, config.controller.actuation.p_bias),
       status_(bus, channels_.status, n_, table_),
+      phase_lock_(phaseLockParams(config.controller.rate)),
       period_ns_(std::llround(1e9 / config.controller.rate)),
       period_us_(std::llround(1e6 / config.controller.rate)),
       status_period_us_(std::llround(1e6 / config.controller.status_rate)) {
@@ -70,6 +81,10 @@ void ControlLoop::run(const volatile std::sig_atomic_t* stop, const sigset_t& wa
 void ControlLoop::runWall(const volatile std::sig_atomic_t* stop) {
   monotonic_base_ns_ = monotonicNs();
   realtime_base_us_ = realtimeUs();
+  // A second subscriber on the mocap channel, for the receipt times only (the
+  // frames themselves go through InputChannels as in every mode).
+  lcm_subscription_t* arrivals =
+      lcm_subscribe(bus_.get(), channels_.mocap.c_str(), &ControlLoop::onMocapArrival, this);
   int64_t deadline = monotonic_base_ns_ + period_ns_;
   while (!*stop) {
     const timespec ts = toTimespec(deadline);
@@ -79,6 +94,7 @@ void ControlLoop::runWall(const volatile std::sig_atomic_t* stop) {
     } while (rc == EINTR && !*stop);
     if (*stop) break;
     const int64_t wake = monotonicNs();
+    const int64_t wake_realtime_us = realtimeUs();  // vDSO: converts the receipts, below
     timing_.add(TimingStats::kWakeLatency, wake - deadline, wake);
     bool hit_limit = false;
     if (bus_.drain(kMaxMessagesPerTick, &hit_limit) < 0) counters_.add(DaemonCounter::kLcmErrors);
@@ -88,7 +104,10 @@ void ControlLoop::runWall(const volatile std::sig_atomic_t* stop) {
     // (a frame received after the deadline is a wake-up latency early, far
     // inside max_clock_skew unless the tick itself is that late).
     tick(wallUtime(deadline), ++wall_seq_, wake);
-    deadline += period_ns_;
+    lockPhase(wake, wake_realtime_us, deadline);
+    // One period on, moved by the lock by at most max_step (1 % of a period):
+    // consecutive deadlines are 0.99 to 1.01 periods apart, never closer.
+    deadline += period_ns_ + phase_lock_.step(wake);
     const int64_t done = monotonicNs();
     if (done >= deadline) {
       // The next deadline is gone already: skip it and any later passed ones.
@@ -97,6 +116,32 @@ void ControlLoop::runWall(const volatile std::sig_atomic_t* stop) {
       overruns_ += missed;
     }
   }
+  lcm_unsubscribe(bus_.get(), arrivals);
+}
+
+void ControlLoop::onMocapArrival(const lcm_recv_buf_t* rbuf, const char*, void* self) {
+  auto& loop = *static_cast<ControlLoop*>(self);
+  if (loop.arrivals_ == kMaxArrivals) {  // more than a tick can use: keep the newest
+    std::copy(loop.arrivals_us_.begin() + 1, loop.arrivals_us_.end(), loop.arrivals_us_.begin());
+    --loop.arrivals_;
+  }
+  loop.arrivals_us_[loop.arrivals_++] = rbuf->recv_utime;
+}
+
+// The receipts of this tick's mocap datagrams to the lock, on the monotonic
+// scale of the deadlines: converted by the realtime and monotonic clocks read
+// together at this wake-up, so a slewed or stepped realtime clock moves them
+// by no more than it moved since the wake-up (µs), never by what it drifted
+// since the start. Every datagram counts, also one the Controller rejects: the
+// lock follows when frames arrive, not what they say.
+void ControlLoop::lockPhase(int64_t wake_ns, int64_t wake_realtime_us, int64_t deadline_ns) {
+  for (size_t i = 0; i < arrivals_; ++i) {
+    phase_lock_.onArrival(wake_ns + (arrivals_us_[i] - wake_realtime_us) * 1000, deadline_ns);
+  }
+  arrivals_ = 0;
+  counters_.set(DaemonCounter::kLoopPhaseLocked, phase_lock_.locked() ? 1 : 0);
+  counters_.set(DaemonCounter::kLoopPhaseLocks, phase_lock_.locks());
+  counters_.set(DaemonCounter::kLoopPhaseUnlocks, phase_lock_.unlocks());
 }
 
 void ControlLoop::runSim(const volatile std::sig_atomic_t* stop, const sigset_t& wait_mask) {

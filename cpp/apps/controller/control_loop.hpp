@@ -2,7 +2,11 @@
 //
 //   wall  CLOCK_MONOTONIC, clock_nanosleep to absolute deadlines every 1/rate.
 //         A deadline that has already passed when the previous tick ends is
-//         skipped (counted in `overruns`), never caught up in a burst. The
+//         skipped (counted in `overruns`), never caught up in a burst. When
+//         the mocap frames come every whole number of periods, the grid is
+//         phase-locked to their arrivals (phase_lock.hpp): each deadline moves
+//         by at most 1 % of a period so that one falls just after every frame;
+//         otherwise, or when mocap stops or jitters, it is the plain grid. The
 //         Controller's time is the deadline on the wall clock's scale: the
 //         CLOCK_REALTIME µs at start plus the monotonic time since, so it
 //         compares with mocap utimes (epoch µs) and never jumps.
@@ -33,6 +37,7 @@
 #include "daemon_config.hpp"
 #include "daemon_counters.hpp"
 #include "input_channels.hpp"
+#include "phase_lock.hpp"
 #include "common/lcm_bus.hpp"
 #include "common/sd_notify.hpp"
 #include "softarm/controller.hpp"
@@ -69,7 +74,11 @@ class ControlLoop {
   const DaemonCounters& counters() const { return counters_; }
 
  private:
+  static constexpr size_t kMaxArrivals = 16;  // mocap receipts kept per tick for the phase lock
+
   void runWall(const volatile std::sig_atomic_t* stop);
+  static void onMocapArrival(const lcm_recv_buf_t* rbuf, const char* channel, void* self);
+  void lockPhase(int64_t wake_ns, int64_t wake_realtime_us, int64_t deadline_ns);
   void runSim(const volatile std::sig_atomic_t* stop, const sigset_t& wait_mask);
   void onClock(const InputChannels::ClockHeader& clock);
   void tick(int64_t now_utime, int64_t seq, int64_t start_ns);
@@ -93,6 +102,11 @@ class ControlLoop {
   CommandPublisher commands_;
   StatusPublisher status_;
   TimingStats timing_;
+  PhaseLock phase_lock_;
+  // Receipts (the kernel's receive time, CLOCK_REALTIME µs: lcm_recv_buf_t
+  // recv_utime) of the mocap datagrams drained this tick; the newest kept.
+  std::array<int64_t, kMaxArrivals> arrivals_us_{};
+  size_t arrivals_ = 0;
 
   int64_t period_ns_;
   int64_t period_us_;

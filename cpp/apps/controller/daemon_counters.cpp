@@ -47,6 +47,9 @@ const char* counterName(DaemonCounter c) {
     case DaemonCounter::kValvesTooManyChambers: return "valves.too_many_chambers";
     case DaemonCounter::kValvesSuperseded: return "valves.superseded";
     case DaemonCounter::kLoopDrainLimit: return "loop.drain_limit";
+    case DaemonCounter::kLoopPhaseLocked: return "loop.phase_locked";
+    case DaemonCounter::kLoopPhaseLocks: return "loop.phase_locks";
+    case DaemonCounter::kLoopPhaseUnlocks: return "loop.phase_unlocks";
     case DaemonCounter::kLcmErrors: return "lcm.errors";
     case DaemonCounter::kHeapAllocations: return "loop.heap_allocations";
     case DaemonCounter::kTaskHeapAllocations: return "task.heap_allocations";

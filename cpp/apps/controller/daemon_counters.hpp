@@ -58,6 +58,9 @@ enum class DaemonCounter : int {
   kValvesTooManyChambers,
   kValvesSuperseded,    // dropped unjudged: more states in one period than the queue holds
   kLoopDrainLimit,      // a tick stopped draining at the per-tick message limit
+  kLoopPhaseLocked,     // wall: 1 while the deadline grid is phase-locked to the mocap (phase_lock.hpp)
+  kLoopPhaseLocks,      // wall: times it locked
+  kLoopPhaseUnlocks,    // wall: times it fell back to the plain grid (mocap stopped or jittered)
   kLcmErrors,           // lcm_handle / lcm_publish failures
   kHeapAllocations,     // loop thread, outside task handling (only with the allocation probe)
   kTaskHeapAllocations, // loop thread, handling tasks (only with the allocation probe)
