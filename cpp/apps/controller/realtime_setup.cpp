@@ -1,8 +1,11 @@
 #include "realtime_setup.hpp"
 
+#include <dirent.h>
 #include <sched.h>
 #include <sys/mman.h>
 #include <sys/resource.h>
+
+#include <cstdlib>
 
 #include <cerrno>
 #include <cstdio>
@@ -18,6 +21,21 @@ __attribute__((noinline)) void prefaultStack() {
   unsigned char stack[kBytes];
   std::memset(stack, 0, kBytes);
   asm volatile("" : : "r"(stack) : "memory");  // the stores must happen
+}
+
+// The process's other threads (LCM's receive thread: it takes each datagram
+// off the socket and queues it for the loop) at the loop's policy, so a frame
+// the kernel has received is queued by the time the loop's tick drains, even
+// with every core busy. sched_setscheduler acts on one thread only; threads
+// made later inherit it from the loop's thread.
+void setOtherThreads(const sched_param& param) {
+  DIR* tasks = ::opendir("/proc/self/task");
+  if (tasks == nullptr) return;
+  while (const dirent* e = ::readdir(tasks)) {
+    const long tid = std::strtol(e->d_name, nullptr, 10);
+    if (tid > 0) ::sched_setscheduler(static_cast<pid_t>(tid), SCHED_FIFO, &param);
+  }
+  ::closedir(tasks);
 }
 
 }  // namespace
@@ -43,6 +61,7 @@ RealtimeResult applyRealtime(std::optional<int> fifo_priority, bool lock_memory)
     param.sched_priority = *fifo_priority;
     if (::sched_setscheduler(0, SCHED_FIFO, &param) == 0) {
       r.fifo = true;
+      setOtherThreads(param);
     } else {
       const int err = errno;
       rlimit limit{};

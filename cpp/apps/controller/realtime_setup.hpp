@@ -1,5 +1,5 @@
 // Optional real-time set-up of the daemon: SCHED_FIFO at a given priority
-// (--rt-priority N) and locked memory (--lock-memory: mlockall of current and
+// (--rt-priority N; every thread of the process, LCM's receive thread too) and locked memory (--lock-memory: mlockall of current and
 // future pages, then the stack the loop will use touched once so it is
 // resident). Where the process is not permitted (no CAP_SYS_NICE /
 // RLIMIT_RTPRIO, RLIMIT_MEMLOCK too small) each step prints one warning on
