@@ -76,6 +76,11 @@ int main(int argc, char** argv) {
                  "sim: LCM log of task_command_t events at their scenario times; each rides in the "
                  "sim clock of its tick");
   app.add_flag("--recorder", recorder, "sim: wait for softarm-recorder's ack of every clock");
+  double clock_drift_ppm = 0.0;
+  app.add_option("--clock-drift", clock_drift_ppm,
+                 "wall: the plant's clock runs this many ppm fast against the host's (its frames "
+                 "come that much sooner; stamps stay on the host's clock)")
+      ->check(CLI::Range(-1000.0, 1000.0));
   if (const auto code = softarm::apps::parseCommandLine(app, "softarm-plant", argc, argv)) return *code;
 
   softarm::plant::PlantConfig config;
@@ -114,6 +119,7 @@ int main(int argc, char** argv) {
   if (clock != "sim" && (!tasks_path.empty() || recorder)) {
     return fail(2, "--tasks and --recorder are for --clock sim only");
   }
+  if (clock != "wall" && clock_drift_ppm != 0.0) return fail(2, "--clock-drift is for --clock wall only");
 
   // SIGINT/SIGTERM only set a flag. In the LCM modes they stay blocked except
   // inside the waits (ppoll), so the flag is seen without races.
@@ -126,6 +132,7 @@ int main(int argc, char** argv) {
   options.duration_ns = duration_ns;
   options.lcm_url = config.lcm.url;
   options.recorder = recorder;
+  options.clock_drift_ppm = clock_drift_ppm;
   if (!tasks_path.empty()) {
     try {
       options.tasks = softarm::plant_app::loadTaskSchedule(

@@ -449,3 +449,33 @@ def test_offline_log_is_read_by_python_and_java(tmp_path, plant_binary):
     frames = sum(1 for c, _, _ in log if c == "SOFTARM_MOCAP")
     assert int(out[0]) == frames and int(out[1]) == len(states)
     assert float(out[2]) == states[-1].q[0]
+
+
+def test_wall_clock_drift_moves_the_grid_not_the_stamps_scale(tmp_path, plant_binary, netns):
+    """--clock-drift: the plant's clock runs fast against the host's, as a mocap
+    rig's crystal does: its periods come that much sooner on the host's clock,
+    and its stamps (the host's clock) show it: 500 periods of 1 ms at +1000 ppm
+    span 500 ms / 1.001 of utime, where the plain wall clock spans exactly 500 ms."""
+    config = write_config(tmp_path / "plant.yaml")
+    rc, err, _ = run_scenario(
+        tmp_path / "drift",
+        [plant_binary, "--config", config, "--clock", "wall", "--lcm-url", f"'{URL}'",
+         "--duration", 0.5, "--clock-drift", 1000],
+        controller=(2 * N, -1, "wall"), recorder=plant_binary.parent / "softarm-recorder", ack=False)
+    assert rc == 0, err
+    states = [plant_state_t.decode(d) for c, d, _ in read_log(tmp_path / "drift" / "logger.lcmlog")
+              if c == "SOFTARM_PLANT_STATE"]
+    assert len(states) == 501
+    span = states[-1].utime - states[0].utime
+    assert abs(span - 500_000 / 1.001) <= 2, span
+    assert all(abs((b.utime - a.utime) - 1000 / 1.001) <= 1 for a, b in zip(states, states[1:]))
+
+
+@pytest.mark.parametrize("args, named", [(["--clock", "sim", "--clock-drift", "100"], "--clock-drift"),
+                                         (["--clock", "wall", "--clock-drift", "5000"], "--clock-drift")])
+def test_clock_drift_is_for_the_wall_clock_within_1000_ppm(tmp_path, plant_binary, args, named):
+    config = write_config(tmp_path / "plant.yaml")
+    done = subprocess.run([str(plant_binary), "--config", str(config), *args], capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 2, done.stderr
+    assert named in done.stderr and len(done.stderr.strip().splitlines()) == 1, done.stderr

@@ -161,8 +161,9 @@ int wrongSizeError(const ValveListener& l, const MessageSink& out, int n) {
 // Publishes the plant's outputs: sensor messages by publish time, ground truth.
 class OutputPump {
  public:
-  OutputPump(plant::Plant& plant, MessageSink& out, int64_t utime_base)
-      : plant_(plant), out_(out), base_(utime_base) {
+  // wall_per_sim: host seconds per plant second (wall mode with a clock drift).
+  OutputPump(plant::Plant& plant, MessageSink& out, int64_t utime_base, double wall_per_sim = 1.0)
+      : plant_(plant), out_(out), base_(utime_base), wall_per_sim_(wall_per_sim) {
     plant.prepare(sample_);
     prepare(mocap_, static_cast<int>(sample_.bodies.size()));
     prepare(state_, plant.n());
@@ -194,12 +195,17 @@ class OutputPump {
     out_.csvRow(truth);
   }
 
-  int64_t utime(int64_t t_ns) const { return base_ + t_ns / 1000; }
+  int64_t utime(int64_t t_ns) const { return base_ + wallNs(t_ns) / 1000; }
+  // Plant time [ns] on the host's clock since the start.
+  int64_t wallNs(int64_t t_ns) const {
+    return wall_per_sim_ == 1.0 ? t_ns : std::llround(static_cast<double>(t_ns) * wall_per_sim_);
+  }
 
  private:
   plant::Plant& plant_;
   MessageSink& out_;
   int64_t base_;
+  double wall_per_sim_;
   plant::MocapSample sample_;
   plant::ContactSample contact_sample_;
   // Value-initialised: every field, also ones added to the types later, is defined.
@@ -361,7 +367,7 @@ int runWallClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const Clo
       terminal ? lcm.subscribe(terminal_channel, &TerminalListener::handle, &terminal_listener)
                : lcm.subscribe(out.channel(Channel::kValveCmd), &ValveListener::handle, &listener);
   const int64_t start = monotonicNs();
-  OutputPump pump(plant, out, realtimeUs());
+  OutputPump pump(plant, out, realtimeUs(), 1.0 / (1.0 + options.clock_drift_ppm * 1e-6));
   const int64_t period = plant.periodNs();
   long late_periods = 0;
   pump.publishDue(0);
@@ -370,7 +376,7 @@ int runWallClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const Clo
   for (;; ++k) {
     const int64_t t_k = k * period;
     if (durationReached(options, t_k) || g_stop) break;
-    const int64_t deadline = start + t_k + period;
+    const int64_t deadline = start + pump.wallNs(t_k + period);
     int64_t now = monotonicNs();
     if (now > deadline + period) ++late_periods;  // behind the wall clock: no wait, catch up
     while (now < deadline && !g_stop) {

@@ -50,6 +50,10 @@ struct ClockOptions {
   sigset_t wait_mask;        // signal mask while waiting (SIGINT/SIGTERM unblocked)
   std::vector<ScheduledTask> tasks;  // sim: by tick, in order
   bool recorder = false;     // sim: wait for the recorder's ack of every clock
+  // wall: the plant's own clock runs this many parts per million fast against
+  // the host's (a mocap rig's crystal): its periods, and so its frames, come
+  // that much sooner; stamps stay on the host's clock, as a bridge's are.
+  double clock_drift_ppm = 0.0;
 };
 
 // Reads a task schedule: an LCM log whose events are task_command_t, each at
