@@ -34,6 +34,8 @@ def _main(argv: list[str] | None) -> int:
                        help="instead, the daemon section (softarm.bench.daemon): 60 s (--quick: 10 s) at "
                             "1 kHz in wall mode against the plant")
     bench.add_argument("--duration", type=float, default=None, help="--daemon: seconds of the run")
+    bench.add_argument("--drift-ppm", type=float, default=None,
+                       help="--daemon: the plant's clock against the host's [ppm] (default +100)")
     bench.add_argument("--valves", action="store_true",
                        help="instead, the valve bridge section (softarm.bench.valves): softarm-valves "
                             "against the libmodbus bench server, latency and highest cycle rate")

@@ -4,16 +4,23 @@ softarm-controller --clock wall at its configured 1 kHz against softarm-plant
 --clock wall for 60 s (the paper's cosine curvature reference, mirrored away
 from the obstacle, with the integral), both under SCHED_FIFO and the daemon
 with locked memory where that is permitted, in a private network namespace
-when one can be made. Measured:
+when one can be made. The plant is a mocap source with its own clock: its
+clock runs --drift-ppm (default +100 ppm) fast against the host's, so its
+250 Hz frames slide against the daemon's grid as a rig's would, and the
+daemon's phase lock (docs/TIME.md) has something to follow. Then a shorter
+run at a controller rate that is no whole multiple of the frames' (800 Hz
+against 250 Hz), where the daemon keeps the plain grid. Measured:
 
 - from the daemon's own status (fixed-size histograms, 0.4 % resolution):
   deadlines missed (periods skipped), wake-up latency (wake time − deadline),
   tick period, compute time (wake → valve command published), p50/p99/max;
 - from outside, with kernel receive timestamps (SO_TIMESTAMPNS on a raw
   multicast socket joined to the LCM group): mocap publish → the first valve
-  command whose ``mocap_utime`` names that frame, p50/p99/max, split into the
-  wait for the daemon's next tick (the phase between the plant's and the
-  daemon's grids) and the tick's deadline → the command on the wire;
+  command whose ``mocap_utime`` names that frame, p50/p99/p99.9/max, split into
+  the wait for the daemon's next tick (the phase between the plant's and the
+  daemon's grids) and the tick's deadline → the command on the wire; the
+  period jitter of the commands on the wire (kernel time between consecutive
+  seqs); the lock's state from the status counters (loop.phase_*);
 - side by side, the reference: a trivial loop on the same absolute 1 kHz
   deadlines (clock_nanosleep TIMER_ABSTIME through ctypes, the same scheduling
   class), measured right after, which shows what the machine's scheduler gives
@@ -28,6 +35,7 @@ import datetime as dt
 import math
 import os
 import platform
+import re
 import select
 import shutil
 import signal
@@ -54,6 +62,9 @@ DAEMON_PRIORITY = 80  # what config/softarm-controller.service runs it at
 PLANT_PRIORITY = 70
 FULL_S, QUICK_S = 60.0, 10.0
 REFERENCE_S = 10.0
+RATE_HZ = 1000.0          # the configured controller rate: 4 ticks per 250 Hz frame
+PLAIN_RATE_HZ = 800.0     # 3.2 ticks per frame: no whole ratio, the plain grid
+DRIFT_PPM = 100.0         # the plant's clock against the host's
 
 _SO_TIMESTAMPNS = 35  # <asm-generic/socket.h>
 _SCM_TIMESTAMPNS = _SO_TIMESTAMPNS
@@ -155,6 +166,8 @@ def reference_loop(seconds: float, period_ns: int, fifo_priority: Optional[int])
 @dataclass
 class Results:
     seconds: float = 0.0
+    rate_hz: float = RATE_HZ
+    drift_ppm: float = 0.0
     network: str = ""
     fifo: bool = False
     locked: bool = False
@@ -166,6 +179,8 @@ class Results:
     latencies_ns: np.ndarray = field(default_factory=lambda: np.empty(0))
     waits_ns: np.ndarray = field(default_factory=lambda: np.empty(0))      # publish → tick deadline
     tick_parts_ns: np.ndarray = field(default_factory=lambda: np.empty(0))  # tick deadline → command
+    command_intervals_ns: np.ndarray = field(default_factory=lambda: np.empty(0))  # consecutive seqs, on the wire
+    counters: Dict[str, int] = field(default_factory=dict)  # the last status's counter table
     frames: int = 0
     frames_used: int = 0
     reference_ns: np.ndarray = field(default_factory=lambda: np.empty(0))
@@ -224,15 +239,20 @@ def _cosine_task(n: int):
     return t
 
 
-def _config_with_url(tmp: Path, url: str) -> Path:
-    """config/controller.yaml with lcm.url set, next to a copy of robot.yaml."""
+def _config_with_url(tmp: Path, url: str, rate_hz: float = RATE_HZ) -> Path:
+    """config/controller.yaml with lcm.url (and controller.rate) set, next to a copy of robot.yaml."""
     shutil.copy(_repo_config("robot.yaml"), tmp / "robot.yaml")
     text = _repo_config("controller.yaml").read_text()
+    rate_line = re.compile(r"^(  rate: )[0-9.eE+-]+", re.MULTILINE)
+    if not rate_line.search(text):
+        raise BenchError("config/controller.yaml: controller.rate not found")
+    text = rate_line.sub(lambda m: f"{m.group(1)}{rate_hz!r}", text, count=1)
     (tmp / "controller.yaml").write_text(text + f'\nlcm:\n  url: "{url}"\n  channel_prefix: SOFTARM_\n')
     return tmp / "controller.yaml"
 
 
-def run(build_dir: Path, seconds: float, progress: TextIO) -> Results:
+def run(build_dir: Path, seconds: float, progress: TextIO, rate_hz: float = RATE_HZ,
+        drift_ppm: float = DRIFT_PPM) -> Results:
     import lcm
 
     from softarm.controller_status_t import controller_status_t
@@ -242,19 +262,20 @@ def run(build_dir: Path, seconds: float, progress: TextIO) -> Results:
 
     controller_bin = _binary(build_dir, "softarm-controller")
     plant_bin = _binary(build_dir, "softarm-plant")
-    r = Results(seconds=seconds)
+    r = Results(seconds=seconds, rate_hz=rate_hz, drift_ppm=drift_ppm)
     r.fifo = fifo_permitted()
     r.load_before = os.getloadavg()
     steal_before = steal_jiffies()
     with network("auto") as net, tempfile.TemporaryDirectory(prefix="softarm-bench-daemon-") as tmpdir:
         tmp = Path(tmpdir)
         r.network = net.description
-        controller_config = _config_with_url(tmp, net.url)
+        controller_config = _config_with_url(tmp, net.url, rate_hz)
         plant_config = _repo_config("plant.yaml")
         observer = Observer(net.url, ("SOFTARM_MOCAP", "SOFTARM_VALVE_CMD", "SOFTARM_STATUS"))
         observer.start()
         bus = lcm.LCM(net.url)
-        plant_argv = [str(plant_bin), "--config", str(plant_config), "--clock", "wall", "--lcm-url", net.url]
+        plant_argv = [str(plant_bin), "--config", str(plant_config), "--clock", "wall", "--lcm-url", net.url,
+                      "--clock-drift", repr(drift_ppm)]
         daemon_argv = [str(controller_bin), "--config", str(controller_config), "--clock", "wall",
                        "--rt-priority", str(DAEMON_PRIORITY), "--lock-memory"]
         if r.fifo:
@@ -272,8 +293,8 @@ def run(build_dir: Path, seconds: float, progress: TextIO) -> Results:
                     raise BenchError(f"{name} exited with {p.returncode}: "
                                      f"{(tmp / f'{name}.stderr').read_text()[-2000:]}")
             bus.publish("SOFTARM_TASK", _cosine_task(5).encode())
-            print(f"[bench] daemon: {seconds:g} s at 1 kHz, wall clock, against the plant",
-                  file=progress, flush=True)
+            print(f"[bench] daemon: {seconds:g} s at {rate_hz:g} Hz, wall clock, against the plant "
+                  f"(its clock {drift_ppm:+g} ppm)", file=progress, flush=True)
             start = time.monotonic()
             next_report = start + 5.0
             while (elapsed := time.monotonic() - start) < seconds:
@@ -329,15 +350,19 @@ def run(build_dir: Path, seconds: float, progress: TextIO) -> Results:
     r.first_status = task_started[0] if task_started else decoded[0][1]
     for _, s in decoded:
         r.state_counts[s.state] = r.state_counts.get(s.state, 0) + 1
-    r.faults = dict(zip(r.status.counter_names, r.status.counter_values)).get("faults", 0)
+    r.counters = dict(zip(r.status.counter_names, r.status.counter_values))
+    r.faults = r.counters.get("faults", 0)
 
     commands = [(t, valve_command_t.decode(p)) for t, p in observer.received["SOFTARM_VALVE_CMD"]]
     commands = [(t, c) for t, c in commands if c.utime <= r.status.utime]
     r.commands = len(commands)
-    period_us = 1000
+    period_us = 1e6 / rate_hz
     by_seq = sorted(commands, key=lambda tc: tc[1].seq)
-    r.command_gaps = sum(max(0, (b.utime - a.utime) // period_us - 1)
+    # The phase lock moves a deadline by up to 1 % of a period: round, do not floor.
+    r.command_gaps = sum(max(0, round((b.utime - a.utime) / period_us) - 1)
                          for (_, a), (_, b) in zip(by_seq, by_seq[1:]) if b.seq == a.seq + 1)
+    r.command_intervals_ns = np.array([tb - ta for (ta, a), (tb, b) in zip(by_seq, by_seq[1:])
+                                       if b.seq == a.seq + 1], dtype=np.int64)
     first_use: Dict[int, Tuple[int, int]] = {}  # frame utime -> (kernel time, tick utime) of the command
     for t, c in commands:
         if c.mocap_utime and c.mocap_utime not in first_use:
@@ -354,9 +379,6 @@ def run(build_dir: Path, seconds: float, progress: TextIO) -> Results:
     r.latencies_ns = np.array([tc - t for t, (tc, _) in pairs], dtype=np.int64)
     r.waits_ns = np.array([tick * 1000 - t for t, (_, tick) in pairs], dtype=np.int64)
     r.tick_parts_ns = np.array([tc - tick * 1000 for _, (tc, tick) in pairs], dtype=np.int64)
-
-    print(f"[bench] daemon: reference loop, {REFERENCE_S:g} s", file=progress, flush=True)
-    r.reference_ns = reference_loop(REFERENCE_S, 1_000_000, DAEMON_PRIORITY if r.fifo else None)
     return r
 
 
@@ -394,7 +416,7 @@ def _git_head() -> str:
         return "unknown"
 
 
-def render(r: Results, quick: bool, elapsed_s: float) -> str:
+def render(r: Results, quick: bool, elapsed_s: float, plain: Optional[Results] = None) -> str:
     s = r.status
     ticks = s.tick
     load = lambda x: "unknown" if x is None else " ".join(f"{v:.2f}" for v in x)  # noqa: E731
@@ -412,8 +434,8 @@ def render(r: Results, quick: bool, elapsed_s: float) -> str:
     out = ["## Controller daemon (issue 5)", ""]
     out.append(
         f"Generated by `softarm bench --daemon{' --quick' if quick else ''}` in {elapsed_s:.0f} s: "
-        f"softarm-controller --clock wall at 1 kHz against softarm-plant --clock wall for "
-        f"{r.seconds:g} s, tracking the paper's cosine curvature reference (mirrored) with the integral. "
+        f"softarm-controller --clock wall at 1 kHz against softarm-plant --clock wall (its clock "
+        f"{r.drift_ppm:+g} ppm fast) for {r.seconds:g} s, tracking the paper's cosine curvature reference (mirrored) with the integral. "
         "Loop figures from the daemon's own status (since start, fixed-size histograms, 0.4 % "
         "resolution); latency measured outside with kernel receive timestamps; the reference loop "
         "right after, on the same deadlines and scheduling class."
@@ -437,9 +459,9 @@ def render(r: Results, quick: bool, elapsed_s: float) -> str:
     out.append("")
 
     out += ["### Fixed-rate loop (1 kHz, wall clock)", "",
-            f"{ticks:,} ticks; **{s.overruns} deadlines missed** (periods skipped, never burst; "
-            f"the command stream shows {r.command_gaps} skipped periods between the {r.commands:,} "
-            f"commands received); {_faults(r)}.", "",
+            f"{ticks:,} ticks; **{s.overruns} deadlines missed** ({_share(s.overruns, ticks)} of the ticks; "
+            f"periods skipped, never burst; the command stream shows {r.command_gaps} skipped periods "
+            f"between the {r.commands:,} commands received); {_faults(r)}. {_lock(r)}", "",
             "| Figure [µs] | p50 | p99 | max |", "|---|--:|--:|--:|",
             f"| Wake-up latency, daemon (wake − deadline) | {_us(s.wakeup_p50)} | {_us(s.wakeup_p99)} | "
             f"{_us(s.wakeup_max)} |",
@@ -451,40 +473,87 @@ def render(r: Results, quick: bool, elapsed_s: float) -> str:
             f"{_us(s.compute_max)} |",
             f"| Compute, last second | {_us(s.compute_p50_1s)} | {_us(s.compute_p99_1s)} | "
             f"{_us(s.compute_max_1s)} |",
-            ""]
+            "",
+            _jitter_line(r), ""]
     out.append(
         "Compute covers draining LCM, the tasks, the Controller's tick (estimator, law, filter, "
         "mapping) and encoding and publishing the command; the reference loop is a Python loop "
         "(ctypes clock_nanosleep), so its latency includes the interpreter's wake-up cost.")
     out.append("")
 
-    lat = r.latencies_ns
     out += ["### Mocap publish → first valve command that used it", "",
+            f"The plant's clock {r.drift_ppm:+g} ppm against the host's. "
             f"{r.frames:,} frames published (250 Hz), {r.frames_used:,} used by a command (the rest "
-            "were dropped or occluded by the plant's emulation, and so rejected).", "",
-            "| | p50 | p99 | max |", "|---|--:|--:|--:|",
-            f"| Latency [µs] | {_us(_q(lat, 0.5))} | {_us(_q(lat, 0.99))} | {_us(_max(lat))} |",
-            f"| of which: waiting for the next tick (publish → tick deadline) | {_us(_q(r.waits_ns, 0.5))} | "
-            f"{_us(_q(r.waits_ns, 0.99))} | {_us(_max(r.waits_ns))} |",
-            f"| of which: the tick (deadline → command on the wire) | {_us(_q(r.tick_parts_ns, 0.5))} | "
-            f"{_us(_q(r.tick_parts_ns, 0.99))} | {_us(_max(r.tick_parts_ns))} |", ""]
+            "were dropped or occluded by the plant's emulation, and so rejected).", ""]
+    out += _latency_table(r)
     out.append(
         "Between the kernel's receive timestamps of the SOFTARM_MOCAP datagram and of the first "
         "SOFTARM_VALVE_CMD whose `mocap_utime` is that frame's utime, both on one observer socket: "
         "the wait for the daemon's next tick plus the tick itself. The plant publishes on its own "
-        "1 kHz grid and the daemon ticks on its own, so the wait is the phase between the two "
-        "grids, constant within a run and anywhere in [0, 1 ms) from run to run; the tick's part "
-        "is what the daemon adds (wake-up latency and compute). Split on the daemon's tick time, "
-        "which is the realtime clock at its start plus monotonic time.")
+        "grid, drifting against the daemon's; with 4 ticks per frame the daemon locks its grid's "
+        "phase to the frames' arrivals (a deadline 40 µs after each, docs/TIME.md), so the wait is "
+        "that margin; the tick's part is what the daemon adds (wake-up latency and compute). "
+        "Split on the daemon's tick time, which is the realtime clock at its start plus "
+        "monotonic time.")
+    if plain is not None:
+        p = plain.status
+        out += ["", f"### Plain grid: {plain.rate_hz:g} Hz against 250 Hz frames (no whole ratio)", "",
+                f"{plain.seconds:g} s, the same plant and drift; {p.tick:,} ticks, {p.overruns} deadlines "
+                f"missed ({_share(p.overruns, p.tick)}); {_lock(plain)} "
+                f"{plain.frames_used:,} of {plain.frames:,} frames used.", ""]
+        out += _latency_table(plain)
+        out += [_jitter_line(plain), "",
+                "With no whole number of ticks per frame the frames' phase against the grid moves "
+                "from frame to frame, the lock stays off and the wait is anywhere in a period: what "
+                "every frame paid before the lock."]
     return "\n".join(out)
 
 
+def _share(part: int, whole: int) -> str:
+    return f"{100.0 * part / whole:.3f} %" if whole else "—"
+
+
+def _lock(r: Results) -> str:
+    c = r.counters
+    if "loop.phase_locked" not in c:
+        return "The daemon reports no phase lock (an older build)."
+    state = "locked" if c["loop.phase_locked"] else "**not locked** (plain grid)"
+    return (f"Phase lock at the end: {state}; locked {c.get('loop.phase_locks', 0)} time(s), "
+            f"fell back to the plain grid {c.get('loop.phase_unlocks', 0)} time(s).")
+
+
+def _latency_table(r: Results) -> List[str]:
+    def row(name: str, v: np.ndarray) -> str:
+        return (f"| {name} | {_us(_q(v, 0.5))} | {_us(_q(v, 0.99))} | {_us(_q(v, 0.999))} | "
+                f"{_us(_max(v))} |")
+    return ["| [µs] | p50 | p99 | p99.9 | max |", "|---|--:|--:|--:|--:|",
+            row("Latency", r.latencies_ns),
+            row("of which: waiting for the next tick (publish → tick deadline)", r.waits_ns),
+            row("of which: the tick (deadline → command on the wire)", r.tick_parts_ns), ""]
+
+
+def _jitter_line(r: Results) -> str:
+    v = r.command_intervals_ns
+    if not v.size:
+        return "Period jitter on the wire: no consecutive commands seen."
+    period = 1e9 / r.rate_hz
+    dev = np.abs(v - period)
+    return (f"Period jitter on the wire (kernel time between consecutive commands, {v.size:,} intervals, "
+            f"nominal {period / 1e3:g} µs): |interval − period| p50 {_us(_q(dev, 0.5))} µs, "
+            f"p99 {_us(_q(dev, 0.99))} µs, p99.9 {_us(_q(dev, 0.999))} µs; std {np.std(v) / 1e3:.1f} µs; "
+            f"shortest {_us(float(v.min()) / 1e3)} µs.")
+
+
 def run_report(build_dir="build", output="docs/BENCHMARKS.md", quick: bool = False,
-               seconds: Optional[float] = None, progress: TextIO = sys.stderr) -> str:
+               seconds: Optional[float] = None, progress: TextIO = sys.stderr,
+               drift_ppm: float = DRIFT_PPM) -> str:
     start = time.monotonic()
     duration = seconds if seconds is not None else (QUICK_S if quick else FULL_S)
-    results = run(Path(build_dir), duration, progress)
-    section = render(results, quick, time.monotonic() - start)
+    results = run(Path(build_dir), duration, progress, RATE_HZ, drift_ppm)
+    plain = run(Path(build_dir), max(QUICK_S, duration / 3), progress, PLAIN_RATE_HZ, drift_ppm)
+    print(f"[bench] daemon: reference loop, {REFERENCE_S:g} s", file=progress, flush=True)
+    results.reference_ns = reference_loop(REFERENCE_S, 1_000_000, DAEMON_PRIORITY if results.fifo else None)
+    section = render(results, quick, time.monotonic() - start, plain)
     path = update_section_file(output, SECTION, section)
     print(f"[bench] wrote section '{SECTION}' of {path}", file=progress, flush=True)
     return section
@@ -495,12 +564,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     bench_output.add_arguments(parser)
     parser.add_argument("--quick", action="store_true", help=f"{QUICK_S:g} s instead of {FULL_S:g} s")
     parser.add_argument("--duration", type=float, default=None, help="seconds of the run (overrides --quick)")
+    parser.add_argument("--drift-ppm", type=float, default=None,
+                        help=f"the plant's clock against the host's [ppm] (default {DRIFT_PPM:+g})")
+
+
+def _drift(args: argparse.Namespace) -> float:
+    drift = getattr(args, "drift_ppm", None)
+    if drift is None:
+        return DRIFT_PPM
+    if not -1000.0 <= drift <= 1000.0:
+        raise UsageError(f"--drift-ppm: {drift:g} is outside [-1000, 1000]")
+    return drift
 
 
 def run_from_args(args: argparse.Namespace) -> int:
     try:
         section = run_report(args.build_dir, bench_output.resolve(args), args.quick,
-                             getattr(args, "duration", None))
+                             getattr(args, "duration", None), drift_ppm=_drift(args))
     except (BenchError, UsageError) as e:
         return fail(str(e), program="softarm bench --daemon")
     print(section)
