@@ -72,19 +72,23 @@ int64_t ControlLoop::wallUtime(int64_t monotonic_ns) const {
 void ControlLoop::run(const volatile std::sig_atomic_t* stop, const sigset_t& wait_mask,
                       const std::vector<uint8_t>& startup_message) {
   bus_.warmUp(config_.lcm.channel_prefix + "CONTROLLER_STARTUP", startup_message, 200);
+  // Wall: a second subscriber on the mocap channel, for the receipt times only
+  // (the frames themselves go through InputChannels as in every mode); made
+  // before the allocation count starts, as every other subscription is.
+  lcm_subscription_t* arrivals =
+      clock_ == ClockMode::kWall
+          ? lcm_subscribe(bus_.get(), channels_.mocap.c_str(), &ControlLoop::onMocapArrival, this)
+          : nullptr;
   allocations_base_ = probe_.count();
   next_watchdog_ns_ = monotonicNs();
   if (clock_ == ClockMode::kWall) runWall(stop);
   else runSim(stop, wait_mask);
+  if (arrivals != nullptr) lcm_unsubscribe(bus_.get(), arrivals);
 }
 
 void ControlLoop::runWall(const volatile std::sig_atomic_t* stop) {
   monotonic_base_ns_ = monotonicNs();
   realtime_base_us_ = realtimeUs();
-  // A second subscriber on the mocap channel, for the receipt times only (the
-  // frames themselves go through InputChannels as in every mode).
-  lcm_subscription_t* arrivals =
-      lcm_subscribe(bus_.get(), channels_.mocap.c_str(), &ControlLoop::onMocapArrival, this);
   int64_t deadline = monotonic_base_ns_ + period_ns_;
   while (!*stop) {
     const timespec ts = toTimespec(deadline);
@@ -116,7 +120,6 @@ void ControlLoop::runWall(const volatile std::sig_atomic_t* stop) {
       overruns_ += missed;
     }
   }
-  lcm_unsubscribe(bus_.get(), arrivals);
 }
 
 void ControlLoop::onMocapArrival(const lcm_recv_buf_t* rbuf, const char*, void* self) {
