@@ -225,7 +225,7 @@ def _cosine_task(n: int):
     from softarm.task_command_t import task_command_t
 
     t = task_command_t()
-    t.utime = 1
+    t.utime = time.time_ns() // 1000  # judged against the daemon's clock: a stale stamp is refused
     t.mode = task_command_t.MODE_CURVATURE
     t.reference = task_command_t.REFERENCE_COSINE
     # The paper's q̄_i(t) = π/20 − π/24 cos(2πt/3), mirrored (negative) so the
