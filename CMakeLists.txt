@@ -133,12 +133,15 @@ if(SOFTARM_BUILD_TESTS)
   # in-process Modbus server.
   file(GLOB SOFTARM_VALVES_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/valves_*_test.cpp)
   if(SOFTARM_BUILD_APPS)
-    # The daemon's wall-loop phase lock is a pure unit of the app, tested alone.
+    # The daemon's wall-loop phase lock and timing histogram are pure units of
+    # the app, tested alone.
     list(APPEND SOFTARM_CPP_TESTS ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/modbus_test_server.cpp
-      ${CMAKE_CURRENT_SOURCE_DIR}/cpp/apps/controller/phase_lock.cpp)
+      ${CMAKE_CURRENT_SOURCE_DIR}/cpp/apps/controller/phase_lock.cpp
+      ${CMAKE_CURRENT_SOURCE_DIR}/cpp/apps/controller/timing_stats.cpp)
   else()
     list(REMOVE_ITEM SOFTARM_CPP_TESTS ${SOFTARM_VALVES_TESTS}
-      ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/phase_lock_test.cpp)
+      ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/phase_lock_test.cpp
+      ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/timing_stats_test.cpp)
   endif()
   add_executable(softarm_tests ${SOFTARM_CPP_TESTS} ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/alloc_counter.cpp)
   # cpp/src too: the plant's private units (e.g. its CVODE linear solver) have

@@ -103,11 +103,13 @@ void ControlLoop::runWall(const volatile std::sig_atomic_t* stop) {
     bool hit_limit = false;
     if (bus_.drain(kMaxMessagesPerTick, &hit_limit) < 0) counters_.add(DaemonCounter::kLcmErrors);
     if (hit_limit) counters_.add(DaemonCounter::kLoopDrainLimit);
+    const int64_t drained = monotonicNs();
+    timing_.add(TimingStats::kDrain, drained - wake, drained);
     // The tick's time is its deadline on the realtime scale: commands carry
     // it (utime steps show skipped deadlines), inputs are judged against it
     // (a frame received after the deadline is a wake-up latency early, far
     // inside max_clock_skew unless the tick itself is that late).
-    tick(wallUtime(deadline), ++wall_seq_, wake);
+    tick(wallUtime(deadline), ++wall_seq_, wake, drained);
     lockPhase(wake, wake_realtime_us, deadline);
     // One period on, moved by the lock by at most max_step (1 % of a period):
     // consecutive deadlines are 0.99 to 1.01 periods apart, never closer.
@@ -206,10 +208,10 @@ void ControlLoop::onClock(const InputChannels::ClockHeader& clock) {
     }
     task_allocations_ += probe_.count() - before;
   }
-  tick(clock.utime, clock.seq, clock.received_ns);
+  tick(clock.utime, clock.seq, clock.received_ns, clock.received_ns);
 }
 
-void ControlLoop::tick(int64_t now_utime, int64_t seq, int64_t start_ns) {
+void ControlLoop::tick(int64_t now_utime, int64_t seq, int64_t start_ns, int64_t inputs_ns) {
   if (last_tick_start_ns_ >= 0) timing_.add(TimingStats::kPeriod, start_ns - last_tick_start_ns_, start_ns);
   last_tick_start_ns_ = start_ns;
   last_now_utime_ = now_utime;
@@ -231,9 +233,12 @@ void ControlLoop::tick(int64_t now_utime, int64_t seq, int64_t start_ns) {
   }
   const ValveCommand& command = controller_.tick(now_utime, nullptr, nullptr);
   const int64_t mocap_utime = controller_.estimator().initialized() ? controller_.estimator().lastFrameUtime() : 0;
+  const int64_t computed = monotonicNs();
   if (!commands_.publish(command, seq, mocap_utime)) counters_.add(DaemonCounter::kLcmErrors);
   const int64_t end = monotonicNs();
   timing_.add(TimingStats::kCompute, end - start_ns, end);
+  timing_.add(TimingStats::kInputs, computed - inputs_ns, computed);
+  timing_.add(TimingStats::kPublish, end - computed, end);
 
   noteControllerRejections();
   if (!status_started_ || now_utime >= next_status_utime_) {

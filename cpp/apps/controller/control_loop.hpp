@@ -81,7 +81,9 @@ class ControlLoop {
   void lockPhase(int64_t wake_ns, int64_t wake_realtime_us, int64_t deadline_ns);
   void runSim(const volatile std::sig_atomic_t* stop, const sigset_t& wait_mask);
   void onClock(const InputChannels::ClockHeader& clock);
-  void tick(int64_t now_utime, int64_t seq, int64_t start_ns);
+  // start_ns: the wake-up (wall) or the clock's receipt (sim), where compute
+  // starts; inputs_ns: where the tick's own work starts (after the drain).
+  void tick(int64_t now_utime, int64_t seq, int64_t start_ns, int64_t inputs_ns);
   void handleTask(const softarm::task_command_t& message, int64_t now_utime);
   void noteControllerRejections();
   void publishStatus();

@@ -102,6 +102,15 @@ int main(int argc, char** argv) {
                  "p99 %.1f max %.1f us; wake-up latency p50 %.1f p99 %.1f max %.1f us\n",
                  static_cast<unsigned long long>(loop.ticks()), static_cast<long long>(loop.overruns()),
                  compute.p50_us, compute.p99_us, compute.max_us, wake.p50_us, wake.p99_us, wake.max_us);
+    // Compute in its parts (softarm bench --daemon reads this line).
+    const auto part = [&](TimingStats::Figure f) { return loop.timing().sinceStart(f); };
+    const TimingSummary drain = part(TimingStats::kDrain), inputs = part(TimingStats::kInputs),
+                        publish = part(TimingStats::kPublish);
+    std::fprintf(stderr,
+                 "softarm-controller: compute parts p50/p99/max us: drain %.1f/%.1f/%.1f, "
+                 "inputs+tick %.1f/%.1f/%.1f, publish %.1f/%.1f/%.1f\n",
+                 drain.p50_us, drain.p99_us, drain.max_us, inputs.p50_us, inputs.p99_us, inputs.max_us,
+                 publish.p50_us, publish.p99_us, publish.max_us);
     return 0;
   } catch (const softarm::ConfigError& e) {
     return fail(2, e.what());

@@ -29,13 +29,19 @@ int64_t DurationHistogram::bucketHigh(int bucket) {
 
 void DurationHistogram::add(int64_t ns) {
   if (ns < 0) ns = 0;
-  ++counts_[static_cast<size_t>(bucketOf(ns))];
+  const int bucket = bucketOf(ns);
+  ++counts_[static_cast<size_t>(bucket)];
+  ++group_counts_[static_cast<size_t>(bucket / kSub)];
   ++count_;
   max_ = std::max(max_, ns);
 }
 
 void DurationHistogram::clear() {
-  counts_.fill(0);
+  for (size_t g = 0; g < group_counts_.size(); ++g) {
+    if (group_counts_[g] == 0) continue;
+    std::fill_n(counts_.begin() + static_cast<std::ptrdiff_t>(g * kSub), kSub, uint64_t{0});
+    group_counts_[g] = 0;
+  }
   count_ = 0;
   max_ = 0;
 }
@@ -48,26 +54,29 @@ uint64_t rankOf(double q, uint64_t count) {
 
 }  // namespace
 
+double DurationHistogram::valueAtRank(uint64_t rank) const {
+  uint64_t seen = 0;
+  for (size_t g = 0; g < group_counts_.size(); ++g) {
+    if (seen + group_counts_[g] < rank) {
+      seen += group_counts_[g];
+      continue;
+    }
+    for (size_t b = g * kSub; b < (g + 1) * kSub; ++b) {
+      seen += counts_[b];
+      if (seen >= rank) {
+        const int bucket = static_cast<int>(b);
+        return std::min(static_cast<double>(max_), 0.5 * static_cast<double>(bucketLow(bucket) + bucketHigh(bucket)));
+      }
+    }
+  }
+  return static_cast<double>(max_);  // not reached: the groups hold count() samples
+}
+
 void DurationHistogram::medianAndP99(double* p50, double* p99) const {
   *p50 = *p99 = 0.0;
   if (count_ == 0) return;
-  const uint64_t rank50 = rankOf(0.50, count_), rank99 = rankOf(0.99, count_);
-  const double top = static_cast<double>(max_);
-  uint64_t seen = 0;
-  bool have50 = false;
-  for (int b = 0; b < kBuckets; ++b) {
-    seen += counts_[static_cast<size_t>(b)];
-    const double mid = std::min(top, 0.5 * static_cast<double>(bucketLow(b) + bucketHigh(b)));
-    if (!have50 && seen >= rank50) {
-      *p50 = mid;
-      have50 = true;
-    }
-    if (seen >= rank99) {
-      *p99 = mid;
-      return;
-    }
-  }
-  *p99 = top;
+  *p50 = valueAtRank(rankOf(0.50, count_));
+  *p99 = valueAtRank(rankOf(0.99, count_));
 }
 
 TimingSummary TimingStats::summary(const DurationHistogram& h) {

@@ -6,6 +6,11 @@
 // TimingStats keeps one such histogram per figure since start and per
 // one-second window (the last completed window is the "last second").
 // Nothing allocates after construction.
+// Each power of two (256 buckets) also keeps its total, so a quantile is found
+// by walking the 34 groups and then the buckets of one group (~300 reads, not
+// the ~3000 below a 1 ms period), and clearing touches only groups that hold
+// samples: the status (6 quantile pairs at 50 Hz) and the window's roll (once
+// a second, inside a tick) no longer sweep 70 KB histograms through the cache.
 #pragma once
 
 #include <array>
@@ -19,12 +24,13 @@ class DurationHistogram {
   static constexpr int kSub = 1 << kSubBits;
   static constexpr int kMaxExponent = 40;
   static constexpr int kBuckets = (kMaxExponent - kSubBits + 2) * kSub;
+  static constexpr int kGroups = kBuckets / kSub;  // group g: buckets [g * kSub, (g + 1) * kSub)
 
   void add(int64_t ns);
   void clear();
   uint64_t count() const { return count_; }
   int64_t max() const { return max_; }
-  // p50 and p99 in ns, in one pass over the buckets: for each, the midpoint of
+  // p50 and p99 in ns: for each, the midpoint of
   // the bucket holding the ceil(q * count)-th smallest sample, clamped to
   // max(); 0 when empty.
   void medianAndP99(double* p50, double* p99) const;
@@ -34,7 +40,12 @@ class DurationHistogram {
   static int64_t bucketHigh(int bucket);  // largest value of the bucket
 
  private:
+  // The midpoint of the bucket holding the rank-th smallest sample (1-based,
+  // rank <= count()), clamped to max().
+  double valueAtRank(uint64_t rank) const;
+
   std::array<uint64_t, kBuckets> counts_{};
+  std::array<uint64_t, kGroups> group_counts_{};
   uint64_t count_ = 0;
   int64_t max_ = 0;
 };
@@ -46,7 +57,11 @@ struct TimingSummary {
 
 class TimingStats {
  public:
-  enum Figure { kPeriod, kCompute, kWakeLatency, kFigures };
+  // kCompute (wake -> command published) in its parts, for the daemon's stop
+  // line and `softarm bench --daemon`: kDrain (wake -> LCM queue drained, wall
+  // only), kInputs (drained -> tasks, inputs and Controller::tick done) and
+  // kPublish (command encoded and sent).
+  enum Figure { kPeriod, kCompute, kWakeLatency, kDrain, kInputs, kPublish, kFigures };
 
   // now_ns: CLOCK_MONOTONIC of the sample; starts the next window once one
   // second has passed since the current one began.

@@ -473,6 +473,7 @@ def render(r: Results, quick: bool, elapsed_s: float, plain: Optional[Results] =
             f"{_us(s.compute_max)} |",
             f"| Compute, last second | {_us(s.compute_p50_1s)} | {_us(s.compute_p99_1s)} | "
             f"{_us(s.compute_max_1s)} |",
+            *_compute_part_rows(r.daemon_stderr),
             "",
             _jitter_line(r), ""]
     out.append(
@@ -507,6 +508,24 @@ def render(r: Results, quick: bool, elapsed_s: float, plain: Optional[Results] =
                 "from frame to frame, the lock stays off and the wait is anywhere in a period: what "
                 "every frame paid before the lock."]
     return "\n".join(out)
+
+
+_COMPUTE_PARTS = re.compile(
+    r"compute parts p50/p99/max us: drain ([\d.]+)/([\d.]+)/([\d.]+), "
+    r"inputs\+tick ([\d.]+)/([\d.]+)/([\d.]+), publish ([\d.]+)/([\d.]+)/([\d.]+)")
+
+
+def _compute_part_rows(daemon_stderr: str) -> List[str]:
+    """Compute in its parts, from the daemon's stop line (since start; each
+    part's own quantiles, so they need not add up to the total's)."""
+    m = _COMPUTE_PARTS.search(daemon_stderr)
+    if m is None:
+        return []
+    v = [float(x) for x in m.groups()]
+    names = ("drain LCM (wake → queue empty)", "inputs, tasks, Controller::tick",
+             "encode + publish the command")
+    return [f"| … {name} | {_us(v[3 * i])} | {_us(v[3 * i + 1])} | {_us(v[3 * i + 2])} |"
+            for i, name in enumerate(names)]
 
 
 def _share(part: int, whole: int) -> str:
