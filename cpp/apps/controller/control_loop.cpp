@@ -104,7 +104,7 @@ void ControlLoop::runWall(const volatile std::sig_atomic_t* stop) {
     if (bus_.drain(kMaxMessagesPerTick, &hit_limit) < 0) counters_.add(DaemonCounter::kLcmErrors);
     if (hit_limit) counters_.add(DaemonCounter::kLoopDrainLimit);
     const int64_t drained = monotonicNs();
-    timing_.add(TimingStats::kDrain, drained - wake, drained);
+    timing_.addPart(TimingStats::kDrain, drained - wake);
     // The tick's time is its deadline on the realtime scale: commands carry
     // it (utime steps show skipped deadlines), inputs are judged against it
     // (a frame received after the deadline is a wake-up latency early, far
@@ -237,8 +237,8 @@ void ControlLoop::tick(int64_t now_utime, int64_t seq, int64_t start_ns, int64_t
   if (!commands_.publish(command, seq, mocap_utime)) counters_.add(DaemonCounter::kLcmErrors);
   const int64_t end = monotonicNs();
   timing_.add(TimingStats::kCompute, end - start_ns, end);
-  timing_.add(TimingStats::kInputs, computed - inputs_ns, computed);
-  timing_.add(TimingStats::kPublish, end - computed, end);
+  timing_.addPart(TimingStats::kInputs, computed - inputs_ns);
+  timing_.addPart(TimingStats::kPublish, end - computed);
 
   noteControllerRejections();
   if (!status_started_ || now_utime >= next_status_utime_) {

@@ -103,7 +103,7 @@ int main(int argc, char** argv) {
                  static_cast<unsigned long long>(loop.ticks()), static_cast<long long>(loop.overruns()),
                  compute.p50_us, compute.p99_us, compute.max_us, wake.p50_us, wake.p99_us, wake.max_us);
     // Compute in its parts (softarm bench --daemon reads this line).
-    const auto part = [&](TimingStats::Figure f) { return loop.timing().sinceStart(f); };
+    const auto part = [&](TimingStats::Part p) { return loop.timing().part(p); };
     const TimingSummary drain = part(TimingStats::kDrain), inputs = part(TimingStats::kInputs),
                         publish = part(TimingStats::kPublish);
     std::fprintf(stderr,

@@ -44,10 +44,11 @@ class DurationHistogram {
   // rank <= count()), clamped to max().
   double valueAtRank(uint64_t rank) const;
 
-  std::array<uint64_t, kBuckets> counts_{};
-  std::array<uint64_t, kGroups> group_counts_{};
+  // What every add touches besides its bucket, together on the first lines.
   uint64_t count_ = 0;
   int64_t max_ = 0;
+  std::array<uint64_t, kGroups> group_counts_{};
+  std::array<uint64_t, kBuckets> counts_{};
 };
 
 struct TimingSummary {
@@ -57,17 +58,21 @@ struct TimingSummary {
 
 class TimingStats {
  public:
-  // kCompute (wake -> command published) in its parts, for the daemon's stop
+  enum Figure { kPeriod, kCompute, kWakeLatency, kFigures };
+  // kCompute (wake -> command published) in its parts, since start only (no
+  // window: three histogram updates a tick, not six), for the daemon's stop
   // line and `softarm bench --daemon`: kDrain (wake -> LCM queue drained, wall
   // only), kInputs (drained -> tasks, inputs and Controller::tick done) and
   // kPublish (command encoded and sent).
-  enum Figure { kPeriod, kCompute, kWakeLatency, kDrain, kInputs, kPublish, kFigures };
+  enum Part { kDrain, kInputs, kPublish, kParts };
 
   // now_ns: CLOCK_MONOTONIC of the sample; starts the next window once one
   // second has passed since the current one began.
   void add(Figure f, int64_t ns, int64_t now_ns);
 
   TimingSummary sinceStart(Figure f) const { return summary(total_[f]); }
+  void addPart(Part p, int64_t ns) { parts_[p].add(ns); }
+  TimingSummary part(Part p) const { return summary(parts_[p]); }
   // The last completed one-second window (the current one before the first completes).
   TimingSummary lastSecond(Figure f) const;
 
@@ -76,6 +81,7 @@ class TimingStats {
   void roll(int64_t now_ns);
 
   std::array<DurationHistogram, kFigures> total_;
+  std::array<DurationHistogram, kParts> parts_;
   std::array<std::array<DurationHistogram, kFigures>, 2> window_;
   int current_ = 0;
   bool completed_ = false;
