@@ -151,16 +151,20 @@ if(SOFTARM_BUILD_TESTS)
   # in-process Modbus server.
   file(GLOB SOFTARM_VALVES_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/valves_*_test.cpp)
   if(SOFTARM_BUILD_APPS)
-    list(APPEND SOFTARM_CPP_TESTS ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/modbus_test_server.cpp)
+    # The daemon's wall-loop phase lock is a pure unit of the app, tested alone
+    # (its timing histogram is in softarm_loop, linked below).
+    list(APPEND SOFTARM_CPP_TESTS ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/modbus_test_server.cpp
+      ${CMAKE_CURRENT_SOURCE_DIR}/cpp/apps/controller/phase_lock.cpp)
   else()
-    list(REMOVE_ITEM SOFTARM_CPP_TESTS ${SOFTARM_VALVES_TESTS})
+    list(REMOVE_ITEM SOFTARM_CPP_TESTS ${SOFTARM_VALVES_TESTS}
+      ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/phase_lock_test.cpp)
   endif()
   add_executable(softarm_tests ${SOFTARM_CPP_TESTS} ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/alloc_counter.cpp)
   # cpp/src too: the plant's private units (e.g. its CVODE linear solver) have
   # tests of their own, against SUNDIALS' dense solver as the reference.
   target_include_directories(softarm_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/cpp/src)
-  target_link_libraries(softarm_tests PRIVATE softarm_plant softarm_core GTest::gtest_main
+  target_link_libraries(softarm_tests PRIVATE softarm_loop softarm_plant softarm_core GTest::gtest_main
     SUNDIALS::sunlinsoldense_shared SUNDIALS::sunmatrixdense_shared SUNDIALS::nvecserial_shared)
   if(SOFTARM_BUILD_APPS)
     target_link_libraries(softarm_tests PRIVATE softarm_valves)

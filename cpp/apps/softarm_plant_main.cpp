@@ -83,6 +83,11 @@ int main(int argc, char** argv) {
                  "sim with --recorder: ticks the plant may run ahead of the recorder's last ack "
                  "(0: wait for the ack of every clock)")
       ->check(CLI::NonNegativeNumber);
+  double clock_drift_ppm = 0.0;
+  app.add_option("--clock-drift", clock_drift_ppm,
+                 "wall: the plant's clock runs this many ppm fast against the host's (its frames "
+                 "come that much sooner; stamps stay on the host's clock)")
+      ->check(CLI::Range(-1000.0, 1000.0));
   if (const auto code = softarm::apps::parseCommandLine(app, "softarm-plant", argc, argv)) return *code;
 
   softarm::plant::PlantConfig config;
@@ -122,6 +127,7 @@ int main(int argc, char** argv) {
     return fail(2, "--tasks and --recorder are for --clock sim only");
   }
   if (recorder_window != 0 && !recorder) return fail(2, "--recorder-window needs --recorder");
+  if (clock != "wall" && clock_drift_ppm != 0.0) return fail(2, "--clock-drift is for --clock wall only");
 
   // SIGINT/SIGTERM only set a flag. In the LCM modes they stay blocked except
   // inside the waits (ppoll), so the flag is seen without races.
@@ -135,6 +141,7 @@ int main(int argc, char** argv) {
   options.lcm_url = config.lcm.url;
   options.recorder = recorder;
   options.recorder_window = recorder_window;
+  options.clock_drift_ppm = clock_drift_ppm;
   if (!tasks_path.empty()) {
     try {
       options.tasks = softarm::plant_app::loadTaskSchedule(

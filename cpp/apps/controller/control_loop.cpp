@@ -21,6 +21,16 @@ timespec toTimespec(int64_t ns) {
   return timespec{static_cast<time_t>(ns / 1000000000), static_cast<long>(ns % 1000000000)};
 }
 
+// The lock's settings for the daemon's rate: the defaults of PhaseLockParams
+// (margin, jitter limits), scaled to the period where they are a share of it.
+PhaseLockParams phaseLockParams(double rate) {
+  PhaseLockParams p;
+  p.period_ns = std::llround(1e9 / rate);
+  p.max_step_ns = p.period_ns / 100;
+  p.lost_after_ns = std::max<int64_t>(p.lost_after_ns, 4 * p.period_ns);
+  return p;
+}
+
 }  // namespace
 
 ControlLoop::ControlLoop(const DaemonConfig& config, ClockMode clock, LcmBus& bus, SdNotifier& notifier)
@@ -36,6 +46,7 @@ ControlLoop::ControlLoop(const DaemonConfig& config, ClockMode clock, LcmBus& bu
               &last_now_utime_),
       commands_(bus, channels_.valve_cmd, n_, config.controller.actuation.p_bias),
       status_(bus, channels_.status, n_, table_),
+      phase_lock_(phaseLockParams(config.controller.rate)),
       period_ns_(std::llround(1e9 / config.controller.rate)),
       period_us_(std::llround(1e6 / config.controller.rate)) {}
 
@@ -46,10 +57,18 @@ int64_t ControlLoop::wallUtime(int64_t monotonic_ns) const {
 void ControlLoop::run(const volatile std::sig_atomic_t* stop, const sigset_t& wait_mask,
                       const std::vector<uint8_t>& startup_message) {
   bus_.warmUp(config_.lcm.channel_prefix + "CONTROLLER_STARTUP", startup_message, 200);
+  // Wall: a second subscriber on the mocap channel, for the receipt times only
+  // (the frames themselves go through InputChannels as in every mode); made
+  // before the allocation count starts, as every other subscription is.
+  lcm_subscription_t* arrivals =
+      clock_ == ClockMode::kWall
+          ? lcm_subscribe(bus_.get(), channels_.mocap.c_str(), &ControlLoop::onMocapArrival, this)
+          : nullptr;
   allocations_base_ = probe_.count();
   next_watchdog_ns_ = monotonicNs();
   if (clock_ == ClockMode::kWall) runWall(stop);
   else runSim(stop, wait_mask);
+  if (arrivals != nullptr) lcm_unsubscribe(bus_.get(), arrivals);
 }
 
 void ControlLoop::runWall(const volatile std::sig_atomic_t* stop) {
@@ -64,16 +83,22 @@ void ControlLoop::runWall(const volatile std::sig_atomic_t* stop) {
     } while (rc == EINTR && !*stop);
     if (*stop) break;
     const int64_t wake = monotonicNs();
+    const int64_t wake_realtime_us = realtimeUs();  // vDSO: converts the receipts, below
     timing_.add(TimingStats::kWakeLatency, wake - deadline, wake);
     bool hit_limit = false;
     if (bus_.drain(kMaxMessagesPerTick, &hit_limit) < 0) counters_.add(DaemonCounter::kLcmErrors);
     if (hit_limit) counters_.add(DaemonCounter::kLoopDrainLimit);
+    const int64_t drained = monotonicNs();
+    timing_.addPart(TimingStats::kDrain, drained - wake);
     // The tick's time is its deadline on the realtime scale: commands carry
     // it (utime steps show skipped deadlines), inputs are judged against it
     // (a frame received after the deadline is a wake-up latency early, far
     // inside max_clock_skew unless the tick itself is that late).
-    tick(wallUtime(deadline), ++wall_seq_, wake);
-    deadline += period_ns_;
+    tick(wallUtime(deadline), ++wall_seq_, wake, drained);
+    lockPhase(wake, wake_realtime_us, deadline);
+    // One period on, moved by the lock by at most max_step (1 % of a period):
+    // consecutive deadlines are 0.99 to 1.01 periods apart, never closer.
+    deadline += period_ns_ + phase_lock_.step(wake);
     const int64_t done = monotonicNs();
     if (done >= deadline) {
       // The next deadline is gone already: skip it and any later passed ones.
@@ -82,6 +107,31 @@ void ControlLoop::runWall(const volatile std::sig_atomic_t* stop) {
       overruns_ += missed;
     }
   }
+}
+
+void ControlLoop::onMocapArrival(const lcm_recv_buf_t* rbuf, const char*, void* self) {
+  auto& loop = *static_cast<ControlLoop*>(self);
+  if (loop.arrivals_ == kMaxArrivals) {  // more than a tick can use: keep the newest
+    std::copy(loop.arrivals_us_.begin() + 1, loop.arrivals_us_.end(), loop.arrivals_us_.begin());
+    --loop.arrivals_;
+  }
+  loop.arrivals_us_[loop.arrivals_++] = rbuf->recv_utime;
+}
+
+// The receipts of this tick's mocap datagrams to the lock, on the monotonic
+// scale of the deadlines: converted by the realtime and monotonic clocks read
+// together at this wake-up, so a slewed or stepped realtime clock moves them
+// by no more than it moved since the wake-up (µs), never by what it drifted
+// since the start. Every datagram counts, also one the Controller rejects: the
+// lock follows when frames arrive, not what they say.
+void ControlLoop::lockPhase(int64_t wake_ns, int64_t wake_realtime_us, int64_t deadline_ns) {
+  for (size_t i = 0; i < arrivals_; ++i) {
+    phase_lock_.onArrival(wake_ns + (arrivals_us_[i] - wake_realtime_us) * 1000, deadline_ns);
+  }
+  arrivals_ = 0;
+  counters_.set(DaemonCounter::kLoopPhaseLocked, phase_lock_.locked() ? 1 : 0);
+  counters_.set(DaemonCounter::kLoopPhaseLocks, phase_lock_.locks());
+  counters_.set(DaemonCounter::kLoopPhaseUnlocks, phase_lock_.unlocks());
 }
 
 void ControlLoop::runSim(const volatile std::sig_atomic_t* stop, const sigset_t& wait_mask) {
@@ -143,18 +193,21 @@ void ControlLoop::onClock(const InputChannels::ClockHeader& clock) {
     }
     step_.addTaskAllocations(probe_.count() - before);
   }
-  tick(clock.utime, clock.seq, clock.received_ns);
+  tick(clock.utime, clock.seq, clock.received_ns, clock.received_ns);
 }
 
-void ControlLoop::tick(int64_t now_utime, int64_t seq, int64_t start_ns) {
+void ControlLoop::tick(int64_t now_utime, int64_t seq, int64_t start_ns, int64_t inputs_ns) {
   if (last_tick_start_ns_ >= 0) timing_.add(TimingStats::kPeriod, start_ns - last_tick_start_ns_, start_ns);
   last_tick_start_ns_ = start_ns;
   last_now_utime_ = now_utime;
 
   const ValveCommand& command = step_.tick(now_utime, inputs_, [this] { return probe_.count(); });
+  const int64_t computed = monotonicNs();
   if (!commands_.publish(command, seq, step_.mocapUtime())) counters_.add(DaemonCounter::kLcmErrors);
   const int64_t end = monotonicNs();
   timing_.add(TimingStats::kCompute, end - start_ns, end);
+  timing_.addPart(TimingStats::kInputs, computed - inputs_ns);
+  timing_.addPart(TimingStats::kPublish, end - computed);
 
   if (step_.statusDue(now_utime)) publishStatus();
   watchdog(end);

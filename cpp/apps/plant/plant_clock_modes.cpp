@@ -271,7 +271,7 @@ int runWallClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const Clo
       terminal ? lcm.subscribe(terminal_channel, &TerminalListener::handle, &terminal_listener)
                : lcm.subscribe(out.channel(Channel::kValveCmd), &ValveListener::handle, &listener);
   const int64_t start = monotonicNs();
-  OutputPump pump(plant, out, realtimeUs());
+  OutputPump pump(plant, out, realtimeUs(), 1.0 / (1.0 + options.clock_drift_ppm * 1e-6));
   const int64_t period = plant.periodNs();
   long late_periods = 0;
   pump.publishDue(0);
@@ -280,7 +280,7 @@ int runWallClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const Clo
   for (;; ++k) {
     const int64_t t_k = k * period;
     if (durationReached(options, t_k) || g_stop) break;
-    const int64_t deadline = start + t_k + period;
+    const int64_t deadline = start + pump.wallNs(t_k + period);
     int64_t now = monotonicNs();
     if (now > deadline + period) ++late_periods;  // behind the wall clock: no wait, catch up
     while (now < deadline && !g_stop) {

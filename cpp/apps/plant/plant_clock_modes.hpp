@@ -49,6 +49,10 @@ struct ClockOptions {
   // sim: clock k goes out once the recorder has acknowledged clock k - window:
   // at most window + 1 ticks of messages in flight to it (0: lockstep with it).
   int64_t recorder_window = 0;
+  // wall: the plant's own clock runs this many parts per million fast against
+  // the host's (a mocap rig's crystal): its periods, and so its frames, come
+  // that much sooner; stamps stay on the host's clock, as a bridge's are.
+  double clock_drift_ppm = 0.0;
 };
 
 // Reads a task schedule: an LCM log whose events are task_command_t, each at

@@ -28,8 +28,8 @@ void ValveListener::take(const softarm::valve_command_t& msg) {
   fresh_ = true;
 }
 
-OutputPump::OutputPump(plant::Plant& plant, MessageOut& out, int64_t utime_base)
-    : plant_(plant), out_(out), base_(utime_base) {
+OutputPump::OutputPump(plant::Plant& plant, MessageOut& out, int64_t utime_base, double wall_per_sim)
+    : plant_(plant), out_(out), base_(utime_base), wall_per_sim_(wall_per_sim) {
   plant.prepare(sample_);
   prepare(mocap_, static_cast<int>(sample_.bodies.size()));
   prepare(state_, plant.n());

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -81,16 +82,23 @@ class ValveListener {
 // Publishes the plant's outputs: sensor messages by publish time, ground truth.
 class OutputPump {
  public:
-  OutputPump(plant::Plant& plant, MessageOut& out, int64_t utime_base);
+  // wall_per_sim: host seconds per plant second (wall mode with a clock drift;
+  // exactly 1 takes the integer path, so sim and offline stamps are exact).
+  OutputPump(plant::Plant& plant, MessageOut& out, int64_t utime_base, double wall_per_sim = 1.0);
 
   void publishDue(int64_t up_to_ns);
   void publishState(int64_t seq);
-  int64_t utime(int64_t t_ns) const { return base_ + t_ns / 1000; }
+  int64_t utime(int64_t t_ns) const { return base_ + wallNs(t_ns) / 1000; }
+  // Plant time [ns] on the host's clock since the start.
+  int64_t wallNs(int64_t t_ns) const {
+    return wall_per_sim_ == 1.0 ? t_ns : std::llround(static_cast<double>(t_ns) * wall_per_sim_);
+  }
 
  private:
   plant::Plant& plant_;
   MessageOut& out_;
   int64_t base_;
+  double wall_per_sim_;
   plant::MocapSample sample_;
   plant::ContactSample contact_sample_;
   // Value-initialised: every field, also ones added to the types later, is defined.

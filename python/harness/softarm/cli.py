@@ -37,6 +37,8 @@ def _main(argv: list[str] | None) -> int:
     bench.add_argument("--lockstep", action="store_true",
                        help="instead, the sim lockstep section (softarm.bench.lockstep): the demo's scenarios "
                             "through the harness, simulated s per wall s, against the plant offline in the same run")
+    bench.add_argument("--drift-ppm", type=float, default=None,
+                       help="--daemon: the plant's clock against the host's [ppm] (default +100)")
     bench.add_argument("--valves", action="store_true",
                        help="instead, the valve bridge section (softarm.bench.valves): softarm-valves "
                             "against the libmodbus bench server, latency and highest cycle rate")
