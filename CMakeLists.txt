@@ -165,6 +165,8 @@ if(SOFTARM_BUILD_BENCHMARKS)
     target_link_libraries(softarm-modbus-bench-server PRIVATE PkgConfig::MODBUS)
     set_target_properties(softarm-modbus-bench-server PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
   endif()
+  # Optional: softarm_pinocchio_bench when the pin wheel is installed (says so when not).
+  include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/pinocchio_reference.cmake)
 endif()
 
 # ---- Python module (pip install . drives this through scikit-build-core) ----

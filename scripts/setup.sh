@@ -45,6 +45,11 @@ fi
 VPY="$ROOT/.venv/bin/python"
 "$VPY" -m pip install -q --disable-pip-version-check --upgrade pip >/dev/null
 "$VPY" -m pip install -q --disable-pip-version-check -r python/requirements.txt
+# Optional: Pinocchio, the reference of `softarm bench --pinocchio` (~80 MB download, 380 MB).
+if [ "${SOFTARM_WITH_PINOCCHIO:-0}" = 1 ]; then
+  say "installing Pinocchio (python/requirements-pinocchio.txt) for the benchmark reference"
+  "$VPY" -m pip install -q --disable-pip-version-check -r python/requirements-pinocchio.txt
+fi
 
 # --- C++ build (tests, benchmarks, apps) ------------------------------------
 say "building C++ (build/, $JOBS jobs)"

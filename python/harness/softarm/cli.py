@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 
 from softarm import harness_cli
+from softarm.bench import pinocchio_reference as bench_pinocchio
 from softarm.bench import report as bench_report
 from softarm.client import cli as client_cli
 from softarm.commandline import ArgumentParser, add_version, guarded
@@ -37,6 +38,9 @@ def _main(argv: list[str] | None) -> int:
     bench.add_argument("--valves", action="store_true",
                        help="instead, the valve bridge section (softarm.bench.valves): softarm-valves "
                             "against the libmodbus bench server, latency and highest cycle rate")
+    bench.add_argument("--pinocchio", action="store_true",
+                       help="instead, only the Pinocchio section (softarm.bench.pinocchio_reference), "
+                            "also part of the default run; skipped, saying why, without Pinocchio")
     identify = sub.add_parser("identify", help="identify k, d, alpha per segment from a pulse-train "
                                                "log and write a robot config (or --excite: write one)")
     identify_command.add_arguments(identify)
@@ -86,6 +90,8 @@ def _main(argv: list[str] | None) -> int:
             from softarm.bench import daemon as bench_daemon
 
             return bench_daemon.run_from_args(args)
+        if args.pinocchio:
+            return bench_pinocchio.run_from_args(args)
         if args.valves:
             from softarm.bench import valves as bench_valves
 
@@ -95,6 +101,8 @@ def _main(argv: list[str] | None) -> int:
             from softarm.bench import core_sections
 
             status = core_sections.run_from_args(args)  # control tick and plant sections
+        if status == 0 and args.filter is None:
+            status = bench_pinocchio.run_from_args(args)
         return status
     return 2
 

@@ -5,4 +5,6 @@ reference in the same run (SPEC section 9), and the docs/BENCHMARKS.md report.
 - ``markdown_sections``: regenerates one marked section of a report file.
 - ``report``: runs the Google Benchmark binary and the reference, writes the
   ``model`` section of docs/BENCHMARKS.md (``softarm bench``).
+- ``pinocchio_reference``: the ``pinocchio`` section, softarm against Pinocchio
+  from C++ on the same RPPR chain (optional: skipped, saying so, without it).
 """
