@@ -200,16 +200,28 @@ void inertiaMatrix(const PinocchioArm& arm, PinocchioArmData& data,
   projectInertia(data, arm.n);
 }
 
-void coriolisMatrix(const PinocchioArm& arm, PinocchioArmData& data,
-                    const Eigen::Ref<const Eigen::VectorXd>& q,
-                    const Eigen::Ref<const Eigen::VectorXd>& dq) {
-  // The projected C needs B_xi as well (its J_m^T B_xi Jdot_m part).
+namespace {
+
+// m(q), J_m, Jdot_m, then B_xi (CRBA) and C_xi (Pinocchio's Coriolis matrix,
+// the Christoffel-symbol one) at xi, xi_dot = J_m dq.
+void rigidInertiaAndCoriolis(const PinocchioArm& arm, PinocchioArmData& data,
+                             const Eigen::Ref<const Eigen::VectorXd>& q,
+                             const Eigen::Ref<const Eigen::VectorXd>& dq) {
   augmentedMap(arm, data, q);
   augmentedMapDot(arm, data, dq);
   for (int i = 0; i < arm.n; ++i) data.xi_rate.segment<4>(4 * i) = data.jm.col(i) * dq[i];
   pinocchio::crba(arm.chain->gravity, data.work->gravity, data.xi, pinocchio::Convention::WORLD);
   symmetrizeUpper(data.work->gravity.M);
   pinocchio::computeCoriolisMatrix(arm.chain->gravity, data.work->gravity, data.xi, data.xi_rate);
+}
+
+}  // namespace
+
+void coriolisMatrix(const PinocchioArm& arm, PinocchioArmData& data,
+                    const Eigen::Ref<const Eigen::VectorXd>& q,
+                    const Eigen::Ref<const Eigen::VectorXd>& dq) {
+  // The projected C needs B_xi as well (its J_m^T B_xi Jdot_m part).
+  rigidInertiaAndCoriolis(arm, data, q, dq);
   projectCoriolis(data, arm.n);
 }
 
@@ -232,12 +244,7 @@ void tipJacobian(const PinocchioArm& arm, PinocchioArmData& data,
 void computeAllTerms(const PinocchioArm& arm, PinocchioArmData& data,
                      const Eigen::Ref<const Eigen::VectorXd>& q,
                      const Eigen::Ref<const Eigen::VectorXd>& dq) {
-  augmentedMap(arm, data, q);
-  augmentedMapDot(arm, data, dq);
-  for (int i = 0; i < arm.n; ++i) data.xi_rate.segment<4>(4 * i) = data.jm.col(i) * dq[i];
-  pinocchio::crba(arm.chain->gravity, data.work->gravity, data.xi, pinocchio::Convention::WORLD);
-  symmetrizeUpper(data.work->gravity.M);
-  pinocchio::computeCoriolisMatrix(arm.chain->gravity, data.work->gravity, data.xi, data.xi_rate);
+  rigidInertiaAndCoriolis(arm, data, q, dq);
   pinocchio::computeGeneralizedGravity(arm.chain->gravity, data.work->gravity, data.xi);
   pinocchio::computeFrameJacobian(arm.chain->gravity, data.work->gravity, data.xi, arm.chain->tip,
                                   pinocchio::LOCAL_WORLD_ALIGNED, data.frame_jacobian);
