@@ -45,6 +45,13 @@ fi
 VPY="$ROOT/.venv/bin/python"
 "$VPY" -m pip install -q --disable-pip-version-check --upgrade pip >/dev/null
 "$VPY" -m pip install -q --disable-pip-version-check -r python/requirements.txt
+# Pinocchio, the same-run reference of `softarm bench` (PyPI `pin`, used from C++;
+# ~80 MB download, 380 MB installed, ~3 min): installed so that its agreement
+# test runs; SOFTARM_WITH_PINOCCHIO=0 skips it (the bench then says so).
+if [ "${SOFTARM_WITH_PINOCCHIO:-1}" = 1 ]; then
+  say "installing Pinocchio (python/requirements-pinocchio.txt) for the benchmark reference"
+  "$VPY" -m pip install -q --disable-pip-version-check -r python/requirements-pinocchio.txt
+fi
 
 # --- C++ build (tests, benchmarks, apps) ------------------------------------
 say "building C++ (build/, $JOBS jobs)"

@@ -8,4 +8,6 @@ reference in the same run (SPEC section 9), and the docs/BENCHMARKS.md report.
 - ``lockstep``: the sim closed loop of the real processes through the harness
   against the plant offline in the same run, and where a tick's time goes
   (``process_load``); the ``lockstep`` section (``softarm bench --lockstep``).
+- ``pinocchio_reference``: the ``pinocchio`` section, softarm against Pinocchio
+  from C++ on the same RPPR chain (optional: skipped, saying so, without it).
 """
