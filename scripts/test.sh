@@ -7,5 +7,5 @@ status=0
 echo "== C++ tests (ctest) =="
 ctest --test-dir build --output-on-failure -j "$(nproc)" || status=1
 echo "== Python tests (pytest) =="
-.venv/bin/python -m pytest -q -ra tests/python || status=1
+.venv/bin/python -m pytest -q -ra --durations=25 tests/python || status=1
 exit $status

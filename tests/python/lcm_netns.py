@@ -155,6 +155,16 @@ class Bus:
         self.lcm = lcm.LCM(url)
         self._subscriptions = []
 
+    # LCM queues at most 30 messages per subscription between two handle() calls and drops
+    # the rest; a test process descheduled for a few tens of ms on a loaded machine would
+    # then miss messages it counts. The test's own listener keeps everything instead.
+    QUEUE_CAPACITY = 1_000_000
+
+    def _subscribe(self, channel: str, handler: Callable[[str, bytes], None]) -> None:
+        subscription = self.lcm.subscribe(channel, handler)
+        subscription.set_queue_capacity(self.QUEUE_CAPACITY)
+        self._subscriptions.append(subscription)
+
     def collect(self, channel: str, message_type=None, keep: Optional[List] = None,
                 with_time: bool = False) -> List:
         """Appends every message on `channel` (decoded if a type is given) to a list.
@@ -167,11 +177,11 @@ class Bus:
             item = message_type.decode(data) if message_type is not None else data
             received.append((time.monotonic(), item) if with_time else item)
 
-        self._subscriptions.append(self.lcm.subscribe(channel, handler))
+        self._subscribe(channel, handler)
         return received
 
     def subscribe(self, channel: str, handler: Callable[[str, bytes], None]) -> None:
-        self._subscriptions.append(self.lcm.subscribe(channel, handler))
+        self._subscribe(channel, handler)
 
     def publish(self, channel: str, message) -> None:
         self.lcm.publish(channel, message if isinstance(message, (bytes, bytearray)) else message.encode())

@@ -252,10 +252,13 @@ def test_steady_state_loop_does_not_allocate(session, clock_mode):
     session.send(MOCAP, b"\x00" * 40)
     session.send(MOCAP, mocap_frame(0, [0.0] * N).encode()[:-3])
     session.send(TASK, b"garbage")
-    mid = session.wait_status(lambda s: s.utime >= warm.utime + 1_000_000, 10.0, "a second")
+    # Counted in ticks, not seconds: on a loaded machine the wall-clock daemon skips
+    # deadlines it missed, and the window must still hold its thousand ticks.
+    mid = session.wait_status(lambda s: s.utime >= warm.utime + 1_000_000 and s.tick >= warm.tick + 600,
+                              30.0, "a second and 600 ticks")
     session.send(TASK, constant_curvature([-0.15] * N, True, utime=session.now_utime()))
-    end = session.wait_status(lambda s: s.utime >= mid.utime + 1_000_000 and s.tick > mid.tick, 10.0,
-                              "another second")
+    end = session.wait_status(lambda s: s.utime >= mid.utime + 1_000_000 and s.tick >= mid.tick + 600,
+                              30.0, "another second and 600 ticks")
     k1 = counters(end)
     assert end.tick - warm.tick > 1000
     assert k1["loop.heap_allocations"] == k0["loop.heap_allocations"], (k0, k1)

@@ -48,6 +48,9 @@ def stopped_by_signal() -> Iterator[_Stop]:
             signal.signal(s, handler)
 
 
+QUEUE_CAPACITY = 100_000  # messages
+
+
 class BusSource:
     """Every message on the bus at `url`, from construction (subscribed then) until stop.requested."""
 
@@ -58,6 +61,11 @@ class BusSource:
         self._lcm = lcm.LCM(url)
         self._heard: deque = deque()
         self._sub = self._lcm.subscribe(".*", lambda channel, data: self._heard.append((channel, data)))
+        # LCM keeps only 30 unhandled messages per subscription by default: on a busy
+        # machine a pause of a few tens of ms in this process (a Rerun flush, a
+        # scheduler slice elsewhere) would drop part of the 1 kHz bus from the recording.
+        # The queue takes the pause instead; it is bounded, ~100 s of the bus.
+        self._sub.set_queue_capacity(QUEUE_CAPACITY)
 
     def events(self, stop: _Stop, poll: float = 0.1) -> Iterator[Event]:
         fd = self._lcm.fileno()
