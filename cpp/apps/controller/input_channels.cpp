@@ -35,7 +35,7 @@ const char* channelWhat(InputChannel c) {
 InputChannels::InputChannels(lcm_t* lcm, const ChannelNames& names, bool sim_clock, bool valves,
                              DaemonCounters& counters, const int64_t* now_utime)
     : lcm_(lcm), counters_(counters), now_utime_(now_utime) {
-  for (RawMessage& m : mocap_) m.bytes.resize(kMaxMocapFrameBytes);
+  for (RawMessage& m : mocap_.slots()) m.bytes.resize(kMaxMocapFrameBytes);
   mocap_message_.bodies.reserve(kMaxMocapBodies);
   frame_.bodies.reserve(kMaxMocapBodies);
   for (RawMessage& t : tasks_) t.bytes.resize(kTaskBytes);
@@ -85,15 +85,11 @@ void InputChannels::wireReject(InputChannel channel, WireError error) {
 void InputChannels::mocap(const void* data, size_t size) {
   const WireError e = checkMocapFrame(data, size);
   if (e != WireError::kNone) return wireReject(InputChannel::kMocap, e);
-  if (mocap_count_ == kQueue) {  // the oldest goes: the newest frames matter most
-    mocap_head_ = (mocap_head_ + 1) % kQueue;
-    --mocap_count_;
-    counters_.add(DaemonCounter::kMocapSuperseded);
-  }
-  RawMessage& slot = mocap_[(mocap_head_ + mocap_count_) % kQueue];
+  bool dropped = false;
+  RawMessage& slot = mocap_.pushSlot(dropped);
+  if (dropped) counters_.add(DaemonCounter::kMocapSuperseded);
   std::memcpy(slot.bytes.data(), data, size);  // size <= kMaxMocapFrameBytes: checked
   slot.size = size;
-  ++mocap_count_;
 }
 
 void InputChannels::contact(const void* data, size_t size) {
@@ -103,13 +99,9 @@ void InputChannels::contact(const void* data, size_t size) {
   if (msg.decode(data, 0, static_cast<int>(size)) != static_cast<int>(size)) {
     return wireReject(InputChannel::kContact, WireError::kTruncated);
   }
-  if (contact_count_ == kQueue) {
-    contact_head_ = (contact_head_ + 1) % kQueue;
-    --contact_count_;
-    counters_.add(DaemonCounter::kContactSuperseded);
-  }
-  contact_[(contact_head_ + contact_count_) % kQueue] = msg;
-  ++contact_count_;
+  bool dropped = false;
+  contact_.pushSlot(dropped) = msg;
+  if (dropped) counters_.add(DaemonCounter::kContactSuperseded);
 }
 
 void InputChannels::task(const void* data, size_t size) {
@@ -132,13 +124,9 @@ void InputChannels::task(const void* data, size_t size) {
 void InputChannels::valveState(const void* data, size_t size) {
   const WireError e = checkValveState(data, size, &valve_incoming_);
   if (e != WireError::kNone) return wireReject(InputChannel::kValves, e);
-  if (valves_count_ == kQueue) {  // the oldest goes, as for mocap
-    valves_head_ = (valves_head_ + 1) % kQueue;
-    --valves_count_;
-    counters_.add(DaemonCounter::kValvesSuperseded);
-  }
-  valves_[(valves_head_ + valves_count_) % kQueue] = valve_incoming_;
-  ++valves_count_;
+  bool dropped = false;  // the oldest goes, as for mocap
+  valves_.pushSlot(dropped) = valve_incoming_;
+  if (dropped) counters_.add(DaemonCounter::kValvesSuperseded);
 }
 
 void InputChannels::simClock(const void* data, size_t size) {
@@ -156,13 +144,10 @@ void InputChannels::simClock(const void* data, size_t size) {
 }
 
 const MocapFrame* InputChannels::takeMocap() {
-  while (mocap_count_ > 0) {
-    const RawMessage& slot = mocap_[mocap_head_];
-    mocap_head_ = (mocap_head_ + 1) % kQueue;
-    --mocap_count_;
+  while (const RawMessage* slot = mocap_.take()) {
     try {
-      if (mocap_message_.decode(slot.bytes.data(), 0, static_cast<int>(slot.size)) !=
-          static_cast<int>(slot.size)) {
+      if (mocap_message_.decode(slot->bytes.data(), 0, static_cast<int>(slot->size)) !=
+          static_cast<int>(slot->size)) {
         wireReject(InputChannel::kMocap, WireError::kBadCount);
         continue;
       }
@@ -177,20 +162,14 @@ const MocapFrame* InputChannels::takeMocap() {
 }
 
 const ContactReading* InputChannels::takeContact() {
-  if (contact_count_ == 0) return nullptr;
-  const softarm::contact_sensor_t& m = contact_[contact_head_];
-  contact_head_ = (contact_head_ + 1) % kQueue;
-  --contact_count_;
-  toContactReading(m, reading_);
+  const softarm::contact_sensor_t* m = contact_.take();
+  if (m == nullptr) return nullptr;
+  toContactReading(*m, reading_);
   return &reading_;
 }
 
 const ValveStateFields* InputChannels::takeValveState() {
-  if (valves_count_ == 0) return nullptr;
-  const ValveStateFields* state = &valves_[valves_head_];  // not refilled before the next take:
-  valves_head_ = (valves_head_ + 1) % kQueue;               // callbacks run only while draining
-  --valves_count_;
-  return state;
+  return valves_.take();  // not refilled before the next take: callbacks run only while draining
 }
 
 bool InputChannels::takeTask(softarm::task_command_t& out) {

@@ -7,7 +7,8 @@
 // here: a message stamped in the future must not make the good ones after it
 // look old (no watermark moves before the Controller accepts a message).
 //   mocap, contact  up to kQueue messages per period; beyond that the oldest
-//                   is dropped unjudged (counted as superseded);
+//                   is dropped unjudged (counted as superseded;
+//                   loop/drop_oldest_queue.hpp, shared with the in-process loop);
 //   task            every message (a task is a command: RESET_FAULT then
 //                   CURVATURE in one period must both happen); a full queue
 //                   rejects the newcomer;
@@ -32,6 +33,7 @@
 #include <vector>
 
 #include "daemon_counters.hpp"
+#include "drop_oldest_queue.hpp"
 #include "wire_format.hpp"
 #include "softarm/contact_sensor_t.hpp"
 #include "softarm/controller.hpp"
@@ -55,7 +57,7 @@ struct ChannelNames {
 
 class InputChannels {
  public:
-  static constexpr size_t kQueue = 8;
+  static constexpr size_t kQueue = loop::kSensorQueue;
   static constexpr size_t kTaskQueue = 8;
   static constexpr size_t kTaskBytes = 256 * 1024;
   static constexpr size_t kClockBytes = 256 * 1024;
@@ -115,17 +117,14 @@ class InputChannels {
     std::vector<uint8_t> bytes;
     size_t size = 0;
   };
-  std::array<RawMessage, kQueue> mocap_;
-  size_t mocap_head_ = 0, mocap_count_ = 0;
+  loop::DropOldestQueue<RawMessage, kQueue> mocap_;
   softarm::mocap_frame_t mocap_message_;
   MocapFrame frame_;
 
-  std::array<softarm::contact_sensor_t, kQueue> contact_{};
-  size_t contact_head_ = 0, contact_count_ = 0;
+  loop::DropOldestQueue<softarm::contact_sensor_t, kQueue> contact_;
   ContactReading reading_;
 
-  std::array<ValveStateFields, kQueue> valves_{};
-  size_t valves_head_ = 0, valves_count_ = 0;
+  loop::DropOldestQueue<ValveStateFields, kQueue> valves_;
   ValveStateFields valve_incoming_;
 
   std::array<RawMessage, kTaskQueue> tasks_;

@@ -9,6 +9,7 @@
 #include "command_message.hpp"
 #include "controller_step.hpp"
 #include "daemon_counters.hpp"
+#include "drop_oldest_queue.hpp"
 #include "event_log.hpp"
 #include "message_out.hpp"
 #include "sensor_conversion.hpp"
@@ -20,6 +21,7 @@
 #include "softarm/sim_clock_t.hpp"
 #include "status_message.hpp"
 #include "timing_stats.hpp"
+#include "wire_format.hpp"
 
 namespace softarm::loop {
 namespace {
@@ -28,59 +30,54 @@ using daemon::DaemonCounter;
 using plant_app::Channel;
 
 // The daemon's side of the messages the plant publishes: the queues of its
-// input channels (apps/controller/input_channels.hpp: up to kQueue mocap
-// frames and contact readings per period, the oldest dropped beyond that and
-// counted as superseded), decoded as the daemon decodes them. The plant's
-// messages are well-formed by construction: there is no layout to check.
+// input channels (apps/controller/input_channels.hpp), by the same rule
+// (drop_oldest_queue.hpp: up to kSensorQueue mocap frames and contact readings
+// per period, the oldest dropped beyond that and counted as superseded),
+// decoded as the daemon decodes them. The plant's messages are well-formed by
+// construction: there is no layout to check.
 class Inputs {
  public:
-  static constexpr size_t kQueue = 8;  // InputChannels::kQueue
-
   explicit Inputs(daemon::DaemonCounters& counters) : counters_(counters) {
+    for (std::vector<uint8_t>& slot : mocap_.slots()) slot.reserve(daemon::kMaxMocapFrameBytes);
     mocap_message_.bodies.reserve(static_cast<size_t>(daemon::kMaxMocapBodies));
     frame_.bodies.reserve(static_cast<size_t>(daemon::kMaxMocapBodies));
   }
 
   void mocap(const uint8_t* data, int size) {
-    if (mocap_.size() == kQueue) {
-      mocap_.erase(mocap_.begin());
-      counters_.add(DaemonCounter::kMocapSuperseded);
-    }
-    mocap_.emplace_back(data, data + size);
+    bool dropped = false;
+    mocap_.pushSlot(dropped).assign(data, data + size);
+    if (dropped) counters_.add(DaemonCounter::kMocapSuperseded);
   }
   void contact(const uint8_t* data, int size) {
     softarm::contact_sensor_t msg;
     if (msg.decode(data, 0, size) != size) throw std::runtime_error("closed loop: a contact message does not decode");
-    if (contact_.size() == kQueue) {
-      contact_.erase(contact_.begin());
-      counters_.add(DaemonCounter::kContactSuperseded);
-    }
-    contact_.push_back(msg);
+    bool dropped = false;
+    contact_.pushSlot(dropped) = msg;
+    if (dropped) counters_.add(DaemonCounter::kContactSuperseded);
   }
 
   bool takeTask(softarm::task_command_t&) { return false; }  // a sim run's tasks ride in the clock
   const MocapFrame* takeMocap() {
-    if (mocap_.empty()) return nullptr;
-    const std::vector<uint8_t>& bytes = mocap_.front();
-    if (mocap_message_.decode(bytes.data(), 0, static_cast<int>(bytes.size())) != static_cast<int>(bytes.size())) {
+    const std::vector<uint8_t>* bytes = mocap_.take();
+    if (bytes == nullptr) return nullptr;
+    if (mocap_message_.decode(bytes->data(), 0, static_cast<int>(bytes->size())) != static_cast<int>(bytes->size())) {
       throw std::runtime_error("closed loop: a mocap message does not decode");
     }
-    mocap_.erase(mocap_.begin());
     daemon::toMocapFrame(mocap_message_, frame_);
     return &frame_;
   }
   const ContactReading* takeContact() {
-    if (contact_.empty()) return nullptr;
-    daemon::toContactReading(contact_.front(), reading_);
-    contact_.erase(contact_.begin());
+    const softarm::contact_sensor_t* reading = contact_.take();
+    if (reading == nullptr) return nullptr;
+    daemon::toContactReading(*reading, reading_);
     return &reading_;
   }
   const daemon::ValveStateFields* takeValveState() { return nullptr; }  // no valve bridge in a sim run
 
  private:
   daemon::DaemonCounters& counters_;
-  std::vector<std::vector<uint8_t>> mocap_;
-  std::vector<softarm::contact_sensor_t> contact_;
+  DropOldestQueue<std::vector<uint8_t>, kSensorQueue> mocap_;
+  DropOldestQueue<softarm::contact_sensor_t, kSensorQueue> contact_;
   softarm::mocap_frame_t mocap_message_;
   MocapFrame frame_;
   ContactReading reading_;
