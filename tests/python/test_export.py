@@ -311,6 +311,33 @@ def test_torn_log_exports_what_was_readable_and_exits_2(run_log, tmp_path):
             assert dict(got) == counts
 
 
+def test_a_tear_anywhere_in_an_event_is_found(run_log, tmp_path):
+    """Every cut inside two events (sync word, header, channel, data) is a tear at the
+    start of the cut event; a cut between events is none. LCM's reader alone misses a
+    cut 1-3 bytes into an event (its tell() then points past them)."""
+    from softarm.export.reader import LogReader
+
+    data = run_log.read_bytes()
+    starts, pos = [], 0
+    while pos < len(data):  # the event boundaries, from the format (lcm/eventlog.c)
+        starts.append(pos)
+        channel_len, data_len = (int.from_bytes(data[pos + k:pos + k + 4], "big") for k in (20, 24))
+        pos += 28 + channel_len + data_len
+    assert pos == len(data)
+    k = len(starts) // 2
+    for cut in range(starts[k], starts[k + 2] + 1):
+        torn = tmp_path / "torn.lcmlog"
+        torn.write_bytes(data[:cut])
+        reader = LogReader(str(torn))
+        read = sum(1 for _ in reader.events())
+        if cut in starts:
+            assert reader.torn_at is None and reader.events_read == starts.index(cut), cut
+        else:
+            start = max(s for s in starts if s <= cut)
+            assert reader.torn_at == start and reader.events_read == starts.index(start), (cut, reader.torn_at)
+        assert read <= reader.events_read
+
+
 def test_unknown_type_is_skipped_and_reported(run_log, tmp_path):
     import pandas as pd
 

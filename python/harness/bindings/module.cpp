@@ -14,6 +14,7 @@ void bindPlant(py::module_& m);
 void bindController(py::module_& m);
 void bindCommissioning(py::module_& m);
 void bindClosedLoop(py::module_& m);
+void bindLogColumns(py::module_& m);
 }
 
 PYBIND11_MODULE(_core, m) {
@@ -35,4 +36,5 @@ PYBIND11_MODULE(_core, m) {
   softarm::bindController(m);
   softarm::bindCommissioning(m);
   softarm::bindClosedLoop(m);
+  softarm::bindLogColumns(m);
 }

@@ -1,7 +1,8 @@
 """Reading a run's .lcmlog (the recorder's file) into arrays.
 
 The events are read with the PyPI lcm runtime's EventLog and decoded with the
-generated softarm types. Times are seconds since the run's start: the
+generated softarm types: the plant's states and the valve commands (most of a
+log) by the C++ ones, into columns at once (softarm._core.plant_state_columns). Times are seconds since the run's start: the
 messages' own utimes less the utime of the plant's first state (0 in sim clock
 mode, the realtime start in wall mode). Only what happened up to the plant's
 last state is the run: a wall-clock daemon that outlives the plant faults on
@@ -12,6 +13,7 @@ Channel names are the default prefix's.
 from __future__ import annotations
 
 import os
+import struct
 from collections import Counter
 from dataclasses import dataclass, field
 from typing import Any, Dict, List, Optional, Tuple
@@ -20,8 +22,8 @@ import numpy as np
 
 from softarm.commandline import UsageError
 
-__all__ = ["RunLog", "Transition", "clock_tasks", "plant_log_beside", "read_log", "STATE_NAMES",
-           "TASK_MODE_NAMES"]
+__all__ = ["LogFraming", "RunLog", "Transition", "clock_tasks", "log_framing", "plant_log_beside", "read_log",
+           "STATE_NAMES", "TASK_MODE_NAMES"]
 
 STATE_NAMES = {0: "IDLE", 1: "APPROACHING", 2: "EXPLORING", 3: "ARRIVED", 4: "FAULT", 5: "TRACKING",
                6: "HOLDING", 7: "PRESSURE"}
@@ -134,14 +136,14 @@ def read_log(path: "os.PathLike[str] | str", plant_log: "os.PathLike[str] | str 
     import lcm
 
     from softarm.controller_status_t import controller_status_t
-    from softarm.plant_state_t import plant_state_t
     from softarm.task_command_t import task_command_t
-    from softarm.valve_command_t import valve_command_t
 
     path = os.fspath(path)
     if plant_log is ...:
         plant_log = plant_log_beside(path)
     counts: Counter = Counter()
+    # The plant's states and the valve commands (one per tick each, most of the
+    # log) are kept encoded and decoded at once, as columns, by the C++ types.
     statuses, states, valves, tasks = [], [], [], []
     clock_seqs = set()
     for event in _events(path):
@@ -150,50 +152,46 @@ def read_log(path: "os.PathLike[str] | str", plant_log: "os.PathLike[str] | str 
         if channel == "SOFTARM_STATUS":
             statuses.append(controller_status_t.decode(event.data))
         elif channel == "SOFTARM_PLANT_STATE":
-            states.append(plant_state_t.decode(event.data))
+            states.append(event.data)
         elif channel == "SOFTARM_VALVE_CMD":
-            valves.append(valve_command_t.decode(event.data))
+            valves.append(event.data)
         elif channel == "SOFTARM_TASK":
             m = task_command_t.decode(event.data)
             tasks.append((m.utime, m))
         elif channel == "SOFTARM_SIM_CLOCK":
             tasks.extend((m.utime, m) for m in clock_tasks(event.data, clock_seqs))
-    bus_seqs = {s.seq for s in states}
-    bus_missing = (max(bus_seqs) - min(bus_seqs) + 1 - len(bus_seqs)) if bus_seqs else 0
+    truth = _plant_columns(path, states)
+    bus_seqs = np.unique(truth["seq"]) if truth is not None else np.zeros(0, dtype=np.int64)
+    bus_missing = int(bus_seqs[-1] - bus_seqs[0] + 1 - len(bus_seqs)) if len(bus_seqs) else 0
     if plant_log is not None:
         states, valves = [], []
         for event in lcm.EventLog(os.fspath(plant_log), "r"):
             if event.channel == "SOFTARM_PLANT_STATE":
-                states.append(plant_state_t.decode(event.data))
+                states.append(event.data)
             elif event.channel == "SOFTARM_VALVE_CMD":
-                valves.append(valve_command_t.decode(event.data))
+                valves.append(event.data)
+        truth = _plant_columns(os.fspath(plant_log), states)
     if ground_truth is None:
-        ground_truth = bool(states) or plant_log is not None
+        ground_truth = truth is not None or plant_log is not None
     if not ground_truth:
         return _estimate_log(path, counts, statuses, valves, tasks)
-    if not states:
+    if truth is None:
         raise UsageError(f"{path}: no SOFTARM_PLANT_STATE in the log (was the plant running?)")
-    n = states[0].num_segments
+    n = int(truth["num_segments"])
 
     # Ground truth: a plant state per period, once (the logger hears each once;
-    # sort by seq in case the file interleaves).
-    by_seq = {}
-    for s in states:
-        by_seq.setdefault(s.seq, s)
-    truth = [by_seq[k] for k in sorted(by_seq)]
-    seqs = np.array([s.seq for s in truth], dtype=np.int64)
+    # sort by seq in case the file interleaves): the first of each seq.
+    truth = _first_per_seq(truth)
+    seqs = truth["seq"]
     missing = int(seqs[-1] - seqs[0] + 1 - len(seqs))
     if plant_log is not None:
-        missing = int(bus_missing)  # the truth is complete; report the bus log's gaps
+        missing = bus_missing  # the truth is complete; report the bus log's gaps
 
     # Valve commands: the daemon's, one per seq (the plant re-logs the applied ones).
-    cmd_by_seq = {}
-    for v in valves:
-        cmd_by_seq.setdefault(v.seq, v)
-    cmds = [cmd_by_seq[k] for k in sorted(cmd_by_seq)]
+    cmds = _valve_columns(path, valves, 2 * n)
 
     # The run: from the plant's first state to its last.
-    utime0, utime_end = int(truth[0].utime), int(truth[-1].utime)
+    utime0, utime_end = int(truth["utime"][0]), int(truth["utime"][-1])
     after_end = [st for st in statuses if st.utime > utime_end]
     statuses = [st for st in statuses if st.utime <= utime_end]
     last_counters = dict(zip(statuses[-1].counter_names, statuses[-1].counter_values)) if statuses else {}
@@ -213,14 +211,46 @@ def read_log(path: "os.PathLike[str] | str", plant_log: "os.PathLike[str] | str 
         status_in_contact=arr(statuses, "in_contact", dtype=bool),
         fault_reasons=sorted({s.fault_reason for s in statuses if s.fault_reason}),
         transitions=ordered, last_counters=last_counters,
-        truth_time=(arr(truth, "utime") - utime0) * 1e-6, truth_seq=seqs,
-        truth_q=arr(truth, "q", n), truth_dq=arr(truth, "dq", n), tip=arr(truth, "tip", 3),
-        contact_force=arr(truth, "contact_force", 2), in_contact=arr(truth, "in_contact", dtype=bool),
-        penetration=arr(truth, "penetration"), chamber_pressures=arr(truth, "pressures", 2 * n),
-        valve_time=(arr(cmds, "utime") - utime0) * 1e-6, valve_seq=arr(cmds, "seq", dtype=np.int64),
-        valve_mode=arr(cmds, "mode", dtype=int), valve_pressures=arr(cmds, "pressures", 2 * n),
+        truth_time=(truth["utime"] - utime0) * 1e-6, truth_seq=seqs,
+        truth_q=truth["q"], truth_dq=truth["dq"], tip=truth["tip"],
+        contact_force=truth["contact_force"], in_contact=truth["in_contact"],
+        penetration=truth["penetration"], chamber_pressures=truth["pressures"],
+        valve_time=(cmds["utime"] - utime0) * 1e-6, valve_seq=cmds["seq"],
+        valve_mode=cmds["mode"].astype(int), valve_pressures=cmds["pressures"],
         tasks=tasks, missing_plant_states=missing, plant_log=os.fspath(plant_log) if plant_log else None,
         utime0=utime0, statuses_after_end=len(after_end))
+
+
+def _plant_columns(path: str, payloads: List[bytes]) -> Optional[Dict[str, Any]]:
+    """Encoded plant states as columns (softarm._core.plant_state_columns); None when there are none."""
+    if not payloads:
+        return None
+    from softarm import _core
+
+    try:
+        return _core.plant_state_columns(payloads)
+    except ValueError as e:
+        raise UsageError(f"{path}: SOFTARM_PLANT_STATE: {e}") from None
+
+
+def _valve_columns(path: str, payloads: List[bytes], chambers: int) -> Dict[str, Any]:
+    """Encoded valve commands as columns, the first of each seq, in seq order."""
+    from softarm import _core
+
+    try:
+        columns = _core.valve_command_columns(payloads, chambers)
+    except ValueError as e:
+        raise UsageError(f"{path}: SOFTARM_VALVE_CMD: {e}") from None
+    return _first_per_seq(columns)
+
+
+def _first_per_seq(columns: Dict[str, Any]) -> Dict[str, Any]:
+    """The rows of the first message of each seq, in seq order (np.unique's
+    indices are those of first occurrences)."""
+    _, first = np.unique(columns["seq"], return_index=True)
+    if len(first) == len(columns["seq"]) and np.all(np.diff(first) > 0):
+        return columns  # already one per seq, in order
+    return {k: (v[first] if isinstance(v, np.ndarray) else v) for k, v in columns.items()}
 
 
 def _arr(items, attr, width=None, dtype=float) -> np.ndarray:
@@ -251,10 +281,7 @@ def _estimate_log(path: str, counts: Counter, statuses: list, valves: list, task
     statuses = sorted(statuses, key=lambda st: st.utime)
     n = statuses[0].num_segments
     utime0, utime_end = int(statuses[0].utime), int(statuses[-1].utime)
-    cmd_by_seq = {}
-    for v in valves:
-        cmd_by_seq.setdefault(v.seq, v)
-    cmds = [cmd_by_seq[k] for k in sorted(cmd_by_seq)]
+    cmds = _valve_columns(path, valves, 2 * n)
 
     arr = _arr
     time = (arr(statuses, "utime") - utime0) * 1e-6
@@ -273,13 +300,55 @@ def _estimate_log(path: str, counts: Counter, statuses: list, valves: list, task
         truth_dq=arr(statuses, "dq", n), tip=np.column_stack([x, np.zeros(len(x))]),
         contact_force=arr(statuses, "contact_force", 2), in_contact=arr(statuses, "in_contact", dtype=bool),
         penetration=np.full(len(statuses), np.nan), chamber_pressures=arr(statuses, "pressures", 2 * n),
-        valve_time=(arr(cmds, "utime") - utime0) * 1e-6, valve_seq=arr(cmds, "seq", dtype=np.int64),
-        valve_mode=arr(cmds, "mode", dtype=int), valve_pressures=arr(cmds, "pressures", 2 * n),
+        valve_time=(cmds["utime"] - utime0) * 1e-6, valve_seq=cmds["seq"],
+        valve_mode=cmds["mode"].astype(int), valve_pressures=cmds["pressures"],
         tasks=sorted((((u - utime0) * 1e-6, m) for u, m in tasks), key=lambda e: e[0]),
         missing_plant_states=0, plant_log=None, utime0=utime0, ground_truth=False)
 
 
 _LCM_SYNC = bytes.fromhex("EDA1DA01")  # every LCM log event begins with it (lcm/eventlog.c)
+LCM_HEADER = struct.Struct(">IqqII")  # sync, event number, timestamp, channel and data lengths
+
+
+@dataclass(frozen=True)
+class LogFraming:
+    """How an LCM log's bytes divide into events. LCM's own reader stops silently
+    at a partial last event (and its tell() then points past the bytes it
+    skipped) and skips damaged bytes in search of the next header, so it cannot
+    say whether a log is whole; this walks the headers instead."""
+    size: int             # bytes in the file
+    events: int           # whole events from the start
+    end: int              # the byte after the last whole event (== size: the log is whole)
+    fault: Optional[str] = None  # None, "cut_header", "no_header" or "cut_event", at `end`
+    header_bytes: int = 0        # cut_header: the bytes of the header that are there
+    event_number: int = -1       # cut_event: the cut event's number ...
+    event_bytes: int = 0         # ... and the bytes it needs
+
+    @property
+    def whole(self) -> bool:
+        return self.fault is None
+
+
+def log_framing(path: "os.PathLike[str] | str") -> LogFraming:
+    """Every event header must follow the previous event exactly and the last
+    event must end at the end of the file; where that fails is `end` (OSError
+    when the file cannot be read)."""
+    with open(path, "rb") as f:
+        size = os.fstat(f.fileno()).st_size
+        pos = events = 0
+        while pos < size:
+            f.seek(pos)
+            header = f.read(LCM_HEADER.size)
+            if len(header) < LCM_HEADER.size:
+                return LogFraming(size, events, pos, "cut_header", header_bytes=len(header))
+            sync, number, _, channel_len, data_len = LCM_HEADER.unpack(header)
+            if sync != 0xEDA1DA01:
+                return LogFraming(size, events, pos, "no_header")
+            end = pos + LCM_HEADER.size + channel_len + data_len
+            if end > size:
+                return LogFraming(size, events, pos, "cut_event", event_number=number, event_bytes=end - pos)
+            pos, events = end, events + 1
+    return LogFraming(size, events, size)
 
 
 def _events(path: str):

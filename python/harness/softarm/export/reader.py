@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from typing import Any, Dict, Iterator, Optional, Tuple
 
 from softarm.export.schema import types_by_fingerprint
+from softarm.logs import log_framing
 
 __all__ = ["Event", "LogReader"]
 
@@ -41,18 +42,23 @@ class LogReader:
         import lcm
 
         types = types_by_fingerprint()
+        # Where the whole events end is found by walking the headers: LCM's
+        # reader stops silently at a partial last event, and its tell() then
+        # points past the bytes it skipped (a tear 1-3 bytes into an event
+        # would pass for the end of the file).
+        framing = log_framing(self.path)
+        self.size = framing.size
+        if not framing.whole:
+            self.torn_at = framing.end
         log = lcm.EventLog(os.fspath(self.path), "r")
-        self.size = log.size()
         try:
-            while True:
-                offset = log.tell()
+            for _ in range(framing.events):
                 try:
                     event = log.read_next_event()
                 except (IOError, ValueError):
                     event = None
-                if event is None:
-                    if offset < self.size:
-                        self.torn_at = offset
+                if event is None:  # the framing said whole: the file changed under us
+                    self.torn_at = log.tell()
                     return
                 self.events_read += 1
                 cls = types.get(bytes(event.data[:8]))

@@ -22,58 +22,48 @@ and the last event must end at the end of the file.
 from __future__ import annotations
 
 import os
-import struct
 from dataclasses import dataclass, field
 from typing import Dict, List, Union
 
 import numpy as np
 
 from softarm.identify.errors import IdentificationError
+from softarm.logs import LCM_HEADER, log_framing
 
 __all__ = ["Record", "check_log_integrity", "read_log", "record_from_simulation",
            "write_simulation_log"]
 
 PathLike = Union[str, "os.PathLike[str]"]
 
-LCM_SYNC = 0xEDA1DA01      # every event header of an LCM log starts with it
-LCM_HEADER = struct.Struct(">IqqII")  # sync, event number, timestamp, channel and data lengths
-
 
 def check_log_integrity(path: str) -> int:
     """The number of events of the LCM log at `path`, after checking that it
-    is a sequence of whole events: IdentificationError naming the byte offset
-    where it is not (a torn last event, or damage in the middle)."""
+    is a sequence of whole events (softarm.logs.log_framing): IdentificationError
+    naming the byte offset where it is not (a torn last event, or damage in the middle)."""
     try:
-        with open(path, "rb") as f:
-            size = os.fstat(f.fileno()).st_size
-            pos, events = 0, 0
-            if size == 0:
-                raise IdentificationError(f"{path}: the log is empty (0 bytes)")
-            while pos < size:
-                f.seek(pos)
-                header = f.read(LCM_HEADER.size)
-                if len(header) < LCM_HEADER.size:
-                    raise IdentificationError(
-                        f"{path}: torn log: the last event is cut off in its header "
-                        f"({len(header)} of {LCM_HEADER.size} bytes at byte {pos} of {size}, after "
-                        f"{events} whole events); the file was cut while it was written: record "
-                        "again or identify a complete copy")
-                sync, number, _, channel_len, data_len = LCM_HEADER.unpack(header)
-                if sync != LCM_SYNC:
-                    what = "not an LCM log" if events == 0 else "damaged log"
-                    raise IdentificationError(
-                        f"{path}: {what}: no event header at byte {pos} of {size} (after "
-                        f"{events} whole events)")
-                end = pos + LCM_HEADER.size + channel_len + data_len
-                if end > size:
-                    raise IdentificationError(
-                        f"{path}: torn log: the last event (number {number}) is cut off after "
-                        f"{size - pos} of its {end - pos} bytes (the file ends at byte {size}, "
-                        f"after {events} whole events); the file was cut while it was written: "
-                        "record again or identify a complete copy")
-                pos, events = end, events + 1
+        framing = log_framing(path)
     except OSError as e:
         raise IdentificationError(f"{path}: cannot read the log ({e.strerror or e})") from None
+    pos, size, events = framing.end, framing.size, framing.events
+    if size == 0:
+        raise IdentificationError(f"{path}: the log is empty (0 bytes)")
+    if framing.fault == "cut_header":
+        raise IdentificationError(
+            f"{path}: torn log: the last event is cut off in its header "
+            f"({framing.header_bytes} of {LCM_HEADER.size} bytes at byte {pos} of {size}, after "
+            f"{events} whole events); the file was cut while it was written: record "
+            "again or identify a complete copy")
+    if framing.fault == "no_header":
+        what = "not an LCM log" if events == 0 else "damaged log"
+        raise IdentificationError(
+            f"{path}: {what}: no event header at byte {pos} of {size} (after "
+            f"{events} whole events)")
+    if framing.fault == "cut_event":
+        raise IdentificationError(
+            f"{path}: torn log: the last event (number {framing.event_number}) is cut off after "
+            f"{size - pos} of its {framing.event_bytes} bytes (the file ends at byte {size}, "
+            f"after {events} whole events); the file was cut while it was written: "
+            "record again or identify a complete copy")
     return events
 
 
