@@ -43,7 +43,7 @@ parameter by STEP_TOLERANCE of its standard deviation or more. Otherwise it
 runs until its budget of simulations, JACOBIAN_BUDGET Jacobians' worth
 (simulation_budget: 12 (3n + 4), 228 for n = 5), is spent ("budget"), or
 until three damped steps in a row on a fresh tight Jacobian fail to lower χ²
-("stalled"). Either way the fit is returned with converged = False and its
+twice: on forward differences, then on central ones ("stalled"). Either way the fit is returned with converged = False and its
 reason; the covariance is then still computed (one more Jacobian), but the
 intervals of an unconverged fit do not describe the error.
 
@@ -259,12 +259,21 @@ def fit_output_error(meas: Measurements, start: RegressionEstimate,
     steps[3 * n:3 * n + 2] = FD_STEP * np.array(FRICTION_SCALE)
     pool = ThreadPoolExecutor(max_workers=workers or min(2, os.cpu_count() or 1))
 
+    central = [False]  # central differences from the first stall on (below)
+
     def jacobian(x: np.ndarray, r: np.ndarray, tolerance=TOLERANCES[0]) -> np.ndarray:
         def column(j: int) -> np.ndarray:
-            xj = x.copy()
             h = steps[j] if j < 3 * n or j >= 3 * n + 2 else max(steps[j], FD_STEP * abs(x[j]))
-            xj[j] += h
-            return (residual(xj, tolerance) - r) / h
+            forward = x.copy()
+            forward[j] += h
+            if not central[0]:
+                return (residual(forward, tolerance) - r) / h
+            backward = x.copy()
+            backward[j] -= h
+            if 3 * n <= j < 3 * n + 2:  # the frictions: the model clamps them at 0
+                backward[j] = max(backward[j], 0.0)
+            r_backward = residual(backward, tolerance) if backward[j] < x[j] else r
+            return (residual(forward, tolerance) - r_backward) / (forward[j] - backward[j])
         return np.column_stack(list(pool.map(column, range(len(x)))))
 
     reason = "budget"
@@ -337,9 +346,16 @@ def fit_output_error(meas: Measurements, start: RegressionEstimate,
                 lam *= 4.0
                 refused += 1
                 if refused >= 3:
-                    if level == 1:
+                    if level == 1 and central[0]:
                         reason = "stalled"
                         break
+                    if level == 1:
+                        # The forward differences' O(h) error can point a step
+                        # the χ² does not follow (a predicted gain of ~1 that no
+                        # damping realises, seen at the optimum of noisy records):
+                        # one more try on central differences, O(h²), 2x the cost.
+                        central[0] = True
+                        say("  forward-difference steps refused: central differences from here")
                     J = relinearise()
                     refused = 0
         search_simulations = count[0]
