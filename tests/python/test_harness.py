@@ -234,13 +234,12 @@ def _wait_none_left(marker: str, timeout: float):
     return _processes_mentioning(marker)
 
 
-# At start-up (the network is up, the processes starting), running (a task was
-# taken), and once the plant is done (the evaluation follows): always 130, never
-# an evaluated truncated run.
+# At start-up (the network is up, the processes starting) and running (a task was
+# taken): always 130. (Once the plant is done, the moment is too short to hit
+# from outside: test_a_signal_once_the_plant_is_done_is_never_evaluated.)
 @pytest.mark.parametrize("moment, duration, sig", [("network:", 30.0, signal.SIGINT),
                                                     (" task ", 30.0, signal.SIGINT),
-                                                    (" task ", 30.0, signal.SIGTERM),
-                                                    ("done:", 0.6, signal.SIGINT)])
+                                                    (" task ", 30.0, signal.SIGTERM)])
 def test_cli_sigint_stops_every_process_and_exits_130(tmp_path, moment, duration, sig):
     require_binaries()
     path = _scenario_copy(tmp_path, "surface_following", lambda d: _short(d, duration))
@@ -252,6 +251,38 @@ def test_cli_sigint_stops_every_process_and_exits_130(tmp_path, moment, duration
     # Before exiting it stopped and waited for all: none is left at all.
     assert _processes_mentioning(str(tmp_path / "out")) == []
     assert _processes_mentioning(f"softarm-log-{proc.pid}-") == []
+
+
+def test_a_signal_once_the_plant_is_done_is_never_evaluated(tmp_path):
+    """SIGINT between the end of the run's processes and its evaluation, delivered at
+    that very moment (from the harness's "done:" line, to this process, under the CLI's
+    signal handling): KeyboardInterrupt, and no metrics of a run the operator stopped.
+    From outside the window is a few ms wide (the evaluation of a short run is fast)."""
+    require_binaries()
+    from softarm import interrupt
+
+    path = _scenario_copy(tmp_path, "surface_following", lambda d: _short(d, 0.6))
+    seen = []
+
+    def progress(line):
+        seen.append(line)
+        if "] done:" in line:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    try:
+        with interrupt.handling():
+            harness = Harness(tmp_path / "runs", plots=False, progress=progress)
+            with pytest.raises(KeyboardInterrupt):
+                harness.run(path)
+            assert interrupt.interrupted()
+    finally:
+        # The signal stays remembered after handling() (the CLI reads it there);
+        # a new handling() forgets it, for the tests that follow in this process.
+        with interrupt.handling():
+            pass
+    assert any("] done:" in line for line in seen), seen
+    assert still_running(harness.started) == []
+    assert not list((tmp_path / "runs").rglob("metrics.json"))
 
 
 def test_the_children_die_with_a_killed_harness(tmp_path):
