@@ -40,10 +40,6 @@
 
 namespace {
 
-using softarm::plant_app::g_stop;
-
-void onSignal(int) { g_stop = 1; }
-
 int fail(int code, const std::string& message) {
   return softarm::apps::failWithLine("softarm-plant", code, message);
 }
@@ -131,11 +127,7 @@ int main(int argc, char** argv) {
 
   // SIGINT/SIGTERM only set a flag. In the LCM modes they stay blocked except
   // inside the waits (ppoll), so the flag is seen without races.
-  struct sigaction action {};
-  action.sa_handler = onSignal;
-  sigemptyset(&action.sa_mask);
-  sigaction(SIGINT, &action, nullptr);
-  sigaction(SIGTERM, &action, nullptr);
+  softarm::apps::setFlagOnStopSignals(&softarm::plant_app::g_stop);
   softarm::plant_app::ClockOptions options;
   options.duration_ns = duration_ns;
   options.lcm_url = config.lcm.url;

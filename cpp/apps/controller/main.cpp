@@ -30,8 +30,6 @@ namespace {
 
 volatile std::sig_atomic_t g_stop = 0;
 
-void onSignal(int) { g_stop = 1; }
-
 int fail(int code, std::string message) {
   return softarm::apps::failWithLine("softarm-controller", code, std::move(message));
 }
@@ -66,11 +64,7 @@ int main(int argc, char** argv) {
 
   // SIGINT/SIGTERM only set the flag. Wall mode: they interrupt the sleep;
   // sim mode: they stay blocked except inside ppoll, so none is missed.
-  struct sigaction action {};
-  action.sa_handler = onSignal;
-  sigemptyset(&action.sa_mask);
-  sigaction(SIGINT, &action, nullptr);
-  sigaction(SIGTERM, &action, nullptr);
+  softarm::apps::setFlagOnStopSignals(&g_stop);
   sigset_t wait_mask;
   sigemptyset(&wait_mask);
   if (options->clock == ClockMode::kSim) wait_mask = softarm::apps::blockStopSignals();

@@ -22,6 +22,7 @@
 #include "common/lcm_bus.hpp"
 #include "common/parse_command_line.hpp"
 #include "common/sd_notify.hpp"
+#include "common/signals.hpp"
 #include "softarm/config_error.hpp"
 #include "startup_message.hpp"
 #include "valves_config.hpp"
@@ -29,8 +30,6 @@
 namespace {
 
 volatile std::sig_atomic_t g_stop = 0;
-
-void onSignal(int) { g_stop = 1; }
 
 int fail(int code, std::string message) {
   return softarm::apps::failWithLine("softarm-valves", code, std::move(message));
@@ -65,11 +64,7 @@ int main(int argc, char** argv) {
   }
 
   // SIGINT/SIGTERM only set the flag; they interrupt the cycle's sleep.
-  struct sigaction action {};
-  action.sa_handler = onSignal;
-  sigemptyset(&action.sa_mask);
-  sigaction(SIGINT, &action, nullptr);
-  sigaction(SIGTERM, &action, nullptr);
+  softarm::apps::setFlagOnStopSignals(&g_stop);
 
   softarm::apps::SdNotifier notifier;
   if (!notifier.problem().empty()) {
