@@ -3,34 +3,19 @@
 // n = 1..128 with the small sizes dense, for the fits and the crossover (issue 15).
 #include <benchmark/benchmark.h>
 
-#include <random>
-
+#include "bench_arm.hpp"
 #include "softarm/articulated_body.hpp"
 #include "softarm/dynamics.hpp"
 #include "softarm/kinematics.hpp"
 
 namespace {
 
-softarm::ModelParameters nominal(int n) {
-  softarm::ModelParameters p;
-  p.lengths = Eigen::VectorXd::Constant(n, 0.1);
-  p.masses = Eigen::VectorXd::Constant(n, 0.05);
-  p.stiffness = Eigen::VectorXd::Constant(n, 0.4);
-  p.damping = Eigen::VectorXd::Constant(n, 0.03);
-  p.gravity = {0.0, -9.81};  // exercises the gravity path too
-  return p;
-}
-
-struct State {
-  explicit State(int n) : model(nominal(n)), data(model) {
-    std::mt19937 rng(7);
-    std::uniform_real_distribution<double> u(-0.5, 0.5);
-    q.resize(n), dq.resize(n), v.resize(n), a.resize(n);
-    for (int i = 0; i < n; ++i) q[i] = u(rng), dq[i] = u(rng), v[i] = u(rng), a[i] = u(rng);
-  }
+// The benchmark arm and a state drawn for it (bench_arm.hpp, shared with the
+// Pinocchio reference), with the model and its workspace.
+struct State : softarm::bench::BenchState {
+  explicit State(int n) : BenchState(n), model(softarm::bench::nominalArm(n)), data(model) {}
   softarm::Model model;
   softarm::Data data;
-  Eigen::VectorXd q, dq, v, a;
 };
 
 void BM_AllTerms_BCGJ(benchmark::State& st) {

@@ -3,13 +3,16 @@
 #include <algorithm>
 #include <random>
 
-#include "bench_state.hpp"
+#include "../bench_arm.hpp"
 #include "pinocchio_arm.hpp"
 #include "softarm/dynamics.hpp"
 #include "softarm/kinematics.hpp"
 
 namespace softarm::pinref {
 namespace {
+
+using bench::BenchState;
+using bench::nominalArm;
 
 struct Inputs {
   Eigen::VectorXd q, dq, v, a;

@@ -17,14 +17,14 @@
 #include <vector>
 
 #include "agreement.hpp"
-#include "bench_state.hpp"
+#include "../bench_arm.hpp"
 #include "pinocchio_arm.hpp"
 #include "softarm/dynamics.hpp"
 #include "softarm/kinematics.hpp"
 
 namespace {
 
-using softarm::pinref::BenchState;
+using softarm::bench::BenchState;
 using softarm::pinref::PinocchioArm;
 using softarm::pinref::PinocchioArmData;
 
@@ -145,7 +145,7 @@ struct Timing {
   void family(const char* name, const char* softarm_calls, const char* pinocchio_calls, Ours ours,
               Theirs theirs) {
     for (int n : options.sizes) {
-      const softarm::Model model(softarm::pinref::nominalArm(n));
+      const softarm::Model model(softarm::bench::nominalArm(n));
       softarm::Data data(model);
       const PinocchioArm arm(model);
       PinocchioArmData pdata(arm);

@@ -1,8 +1,10 @@
-// The arm and state of every timed call: those of cpp/bench/model_bench.cpp
-// (its nominal(n) and State: L = 0.1 m, mu = 0.05 kg, gravity on; q, dq, v, a
-// uniform in [-0.5, 0.5] from mt19937(7), drawn in the same order), so the
-// Pinocchio figures sit beside the model section's on the same inputs, and the
-// agreement check covers exactly the states that are timed.
+// The arm and state of every timed model call: L = 0.1 m, mu = 0.05 kg,
+// gravity on; q, dq, v, a uniform in [-0.5, 0.5] from mt19937(7), drawn in
+// that order. The model benchmarks (model_bench.cpp) and the Pinocchio
+// reference (pinocchio/) both time on them, so the Pinocchio figures sit beside
+// the model section's on the same inputs, and its agreement check covers
+// exactly the states that are timed. (softarm.bench.numpy_timing draws the
+// numpy reference's the same way.)
 #pragma once
 
 #include <Eigen/Core>
@@ -10,7 +12,7 @@
 
 #include "softarm/model.hpp"
 
-namespace softarm::pinref {
+namespace softarm::bench {
 
 inline ModelParameters nominalArm(int n) {
   ModelParameters p;
@@ -18,7 +20,7 @@ inline ModelParameters nominalArm(int n) {
   p.masses = Eigen::VectorXd::Constant(n, 0.05);
   p.stiffness = Eigen::VectorXd::Constant(n, 0.4);
   p.damping = Eigen::VectorXd::Constant(n, 0.03);
-  p.gravity = {0.0, -9.81};
+  p.gravity = {0.0, -9.81};  // exercises the gravity path too
   return p;
 }
 
@@ -31,4 +33,4 @@ struct BenchState {
   Eigen::VectorXd q, dq, v, a;
 };
 
-}  // namespace softarm::pinref
+}  // namespace softarm::bench
