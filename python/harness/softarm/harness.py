@@ -41,7 +41,6 @@ import os
 import select
 import shutil
 import signal
-import struct
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -53,7 +52,7 @@ from softarm import interrupt
 from softarm import metrics as M
 from softarm import paths
 from softarm.analysis import Analysis, analyze, write_json
-from softarm.logs import STATE_NAMES
+from softarm.logs import LCM_HEADER, LCM_SYNC, STATE_NAMES
 from softarm.netns import network
 from softarm.processes import ProcessId, Supervisor, wait_for_file
 from softarm.runconfig import PreparedRun, describe, prepare_run
@@ -213,8 +212,6 @@ class _LogTail:
     """The events of an LCM log another process is writing, as they come: each
     read() returns (channel, data) of the complete events appended since the last."""
 
-    _HEADER = struct.Struct(">IqqII")  # sync word, event number, timestamp, channel and data lengths
-    _SYNC = 0xEDA1DA01
 
     def __init__(self, path: Path):
         self.path = Path(path)
@@ -228,10 +225,10 @@ class _LogTail:
             except FileNotFoundError:
                 return []
         buf = self._pending + self._file.read()
-        out, at, header = [], 0, self._HEADER
+        out, at, header = [], 0, LCM_HEADER
         while len(buf) - at >= header.size:
             sync, _, _, channel_len, data_len = header.unpack_from(buf, at)
-            if sync != self._SYNC:
+            if sync != LCM_SYNC:
                 raise HarnessError(f"{self.path}: not an LCM log at byte {self._file.tell() - len(buf) + at}")
             end = at + header.size + channel_len + data_len
             if end > len(buf):

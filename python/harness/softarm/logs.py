@@ -22,7 +22,7 @@ import numpy as np
 
 from softarm.commandline import UsageError
 
-__all__ = ["LogFraming", "RunLog", "Transition", "clock_tasks", "log_framing", "plant_log_beside", "read_log",
+__all__ = ["LCM_HEADER", "LCM_SYNC", "LogFraming", "RunLog", "Transition", "clock_tasks", "log_framing", "plant_log_beside", "read_log",
            "STATE_NAMES", "TASK_MODE_NAMES"]
 
 STATE_NAMES = {0: "IDLE", 1: "APPROACHING", 2: "EXPLORING", 3: "ARRIVED", 4: "FAULT", 5: "TRACKING",
@@ -306,8 +306,9 @@ def _estimate_log(path: str, counts: Counter, statuses: list, valves: list, task
         missing_plant_states=0, plant_log=None, utime0=utime0, ground_truth=False)
 
 
-_LCM_SYNC = bytes.fromhex("EDA1DA01")  # every LCM log event begins with it (lcm/eventlog.c)
+LCM_SYNC = 0xEDA1DA01  # every LCM log event begins with it (lcm/eventlog.c)
 LCM_HEADER = struct.Struct(">IqqII")  # sync, event number, timestamp, channel and data lengths
+_LCM_SYNC = LCM_SYNC.to_bytes(4, "big")
 
 
 @dataclass(frozen=True)
@@ -342,7 +343,7 @@ def log_framing(path: "os.PathLike[str] | str") -> LogFraming:
             if len(header) < LCM_HEADER.size:
                 return LogFraming(size, events, pos, "cut_header", header_bytes=len(header))
             sync, number, _, channel_len, data_len = LCM_HEADER.unpack(header)
-            if sync != 0xEDA1DA01:
+            if sync != LCM_SYNC:
                 return LogFraming(size, events, pos, "no_header")
             end = pos + LCM_HEADER.size + channel_len + data_len
             if end > size:
