@@ -121,7 +121,7 @@ if(SOFTARM_BUILD_APPS)
     ${SOFTARM_PLANT_APP_SOURCES})
   target_include_directories(softarm-plant PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cpp/apps)
   target_link_libraries(softarm-plant PRIVATE softarm_loop softarm_plant softarm_core softarm_lcmtypes
-    CLI11::CLI11)
+    softarm_sim_link CLI11::CLI11)
   add_dependencies(softarm-plant softarm_lcmtypes_gen)
   add_subdirectory(cpp/apps/common)
   add_subdirectory(cpp/apps/controller)
@@ -157,7 +157,8 @@ if(SOFTARM_BUILD_TESTS)
       ${CMAKE_CURRENT_SOURCE_DIR}/cpp/apps/controller/phase_lock.cpp)
   else()
     list(REMOVE_ITEM SOFTARM_CPP_TESTS ${SOFTARM_VALVES_TESTS}
-      ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/phase_lock_test.cpp)
+      ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/phase_lock_test.cpp
+      ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/sim_link_test.cpp)
   endif()
   add_executable(softarm_tests ${SOFTARM_CPP_TESTS} ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/alloc_counter.cpp)
   # cpp/src too: the plant's private units (e.g. its CVODE linear solver) have
@@ -167,7 +168,7 @@ if(SOFTARM_BUILD_TESTS)
   target_link_libraries(softarm_tests PRIVATE softarm_loop softarm_plant softarm_core GTest::gtest_main
     SUNDIALS::sunlinsoldense_shared SUNDIALS::sunmatrixdense_shared SUNDIALS::nvecserial_shared)
   if(SOFTARM_BUILD_APPS)
-    target_link_libraries(softarm_tests PRIVATE softarm_valves)
+    target_link_libraries(softarm_tests PRIVATE softarm_valves softarm_sim_link)
   endif()
   target_compile_definitions(softarm_tests PRIVATE
     SOFTARM_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")

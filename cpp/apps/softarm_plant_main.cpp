@@ -4,12 +4,17 @@
 //                 [--duration S] [--seed N] [--log FILE.lcmlog] [--csv FILE.csv]
 //                 [--pressures FILE.csv] [--expect-segments N] [--channel-prefix P]
 //                 [--tasks FILE.lcmlog] [--recorder [--recorder-window W]]
+//                 [--sim-link-fd FD] [--recorder-link-fd FD]
 //
 // sim mode: --tasks carries a scenario's task schedule into the lockstep (see
 // plant_clock_modes.hpp); --recorder waits for softarm-recorder's acks, so the
 // bus log of the run is complete: clock k goes out once clock k - W is
 // acknowledged (--recorder-window W, default 0: every clock before the next;
-// give softarm-recorder --ack-every N with N <= W).
+// give softarm-recorder --ack-every N with N <= W). --sim-link-fd: one end of
+// a socket pair whose other end the controller has (common/sim_link.hpp): the
+// lockstep's round trip goes over it, everything is still published on LCM;
+// --recorder-link-fd: the same with softarm-recorder (--ack-link-fd), whose
+// acks then come over it.
 // offline needs --pressures (time + 2n chamber pressures per row, held until
 // the next row) and --log and/or --csv. --expect-segments N: the segment count
 // of the controller's config; a plant config with another count is refused at
@@ -25,11 +30,13 @@
 #include <cmath>
 #include <cstdio>
 #include <exception>
+#include <memory>
 #include <lcm/lcm-cpp.hpp>
 #include <optional>
 #include <string>
 
 #include "common/parse_command_line.hpp"
+#include "common/sim_link.hpp"
 #include "common/signals.hpp"
 #include "plant/plant_clock_modes.hpp"
 #include "plant/plant_outputs.hpp"
@@ -74,6 +81,14 @@ int main(int argc, char** argv) {
                  "sim: LCM log of task_command_t events at their scenario times; each rides in the "
                  "sim clock of its tick");
   app.add_flag("--recorder", recorder, "sim: wait for softarm-recorder's acks (pace the lockstep to the record)");
+  std::optional<int> sim_link_fd;
+  app.add_option("--sim-link-fd", sim_link_fd,
+                 "sim: an inherited SOCK_SEQPACKET socket to the controller (its --sim-link-fd): the "
+                 "lockstep's messages go over it too, the commands come over it");
+  std::optional<int> recorder_link_fd;
+  app.add_option("--recorder-link-fd", recorder_link_fd,
+                 "sim with --recorder: an inherited SOCK_SEQPACKET socket to softarm-recorder (its "
+                 "--ack-link-fd): the acks come over it instead of from the bus");
   int64_t recorder_window = 0;
   app.add_option("--recorder-window", recorder_window,
                  "sim with --recorder: ticks the plant may run ahead of the recorder's last ack "
@@ -123,6 +138,17 @@ int main(int argc, char** argv) {
     return fail(2, "--tasks and --recorder are for --clock sim only");
   }
   if (recorder_window != 0 && !recorder) return fail(2, "--recorder-window needs --recorder");
+  if (sim_link_fd && clock != "sim") return fail(2, "--sim-link-fd is for --clock sim only");
+  if (recorder_link_fd && !recorder) return fail(2, "--recorder-link-fd needs --recorder");
+  std::unique_ptr<softarm::apps::SimLink> sim_link, recorder_link;
+  try {
+    if (sim_link_fd) sim_link = std::make_unique<softarm::apps::SimLink>(*sim_link_fd, "--sim-link-fd");
+    if (recorder_link_fd) {
+      recorder_link = std::make_unique<softarm::apps::SimLink>(*recorder_link_fd, "--recorder-link-fd");
+    }
+  } catch (const std::invalid_argument& e) {
+    return fail(2, e.what());
+  }
   if (clock != "wall" && clock_drift_ppm != 0.0) return fail(2, "--clock-drift is for --clock wall only");
 
   // SIGINT/SIGTERM only set a flag. In the LCM modes they stay blocked except
@@ -134,6 +160,8 @@ int main(int argc, char** argv) {
   options.recorder = recorder;
   options.recorder_window = recorder_window;
   options.clock_drift_ppm = clock_drift_ppm;
+  options.link = sim_link.get();
+  options.recorder_link = recorder_link.get();
   if (!tasks_path.empty()) {
     try {
       options.tasks = softarm::plant_app::loadTaskSchedule(

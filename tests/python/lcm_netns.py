@@ -87,7 +87,7 @@ class Processes:
         self._files: Dict[str, tuple] = {}
 
     def start(self, name: str, argv: Sequence[str], env: Optional[Dict[str, str]] = None,
-              extra_env: Optional[Dict[str, str]] = None) -> subprocess.Popen:
+              extra_env: Optional[Dict[str, str]] = None, pass_fds: Sequence[int] = ()) -> subprocess.Popen:
         if name in self.procs and self.procs[name].poll() is None:
             raise RuntimeError(f"{name} is already running")
         out = open(self.directory / f"{name}.stdout", "wb")
@@ -96,7 +96,7 @@ class Processes:
         if extra_env:
             full_env.update(extra_env)
         proc = subprocess.Popen(list(map(str, argv)), stdout=out, stderr=err, env=full_env,
-                                stdin=subprocess.DEVNULL)
+                                stdin=subprocess.DEVNULL, pass_fds=tuple(pass_fds))
         self.procs[name] = proc
         self._files[name] = (out, err)
         return proc

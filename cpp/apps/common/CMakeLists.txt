@@ -10,6 +10,11 @@ target_include_directories(softarm_apps_common PUBLIC ${PROJECT_SOURCE_DIR}/cpp/
   ${PROJECT_SOURCE_DIR}/cpp/src)
 target_link_libraries(softarm_apps_common PUBLIC softarm_core PkgConfig::LCM yaml-cpp ${CMAKE_DL_LIBS})
 
+# The sim lockstep's direct plant <-> controller link (sim_link.hpp): also in softarm-plant.
+add_library(softarm_sim_link STATIC ${CMAKE_CURRENT_SOURCE_DIR}/sim_link.cpp)
+target_include_directories(softarm_sim_link PUBLIC ${PROJECT_SOURCE_DIR}/cpp/apps)
+target_link_libraries(softarm_apps_common PUBLIC softarm_sim_link)
+
 add_library(softarm_alloc_preload MODULE ${CMAKE_CURRENT_SOURCE_DIR}/alloc_count_preload.cpp)
 set_target_properties(softarm_alloc_preload PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 

@@ -6,10 +6,10 @@
 
 namespace softarm::apps {
 
-LcmBus::LcmBus(const std::string& url) {
+LcmBus::LcmBus(const std::string& url, bool receive) {
   lcm_ = lcm_create(url.c_str());
   if (lcm_ == nullptr) throw std::runtime_error("cannot open LCM at " + url);
-  fd_ = lcm_get_fileno(lcm_);
+  if (receive) fd_ = lcm_get_fileno(lcm_);
 }
 
 LcmBus::~LcmBus() {
@@ -17,6 +17,7 @@ LcmBus::~LcmBus() {
 }
 
 int LcmBus::handleOne() {
+  if (fd_ < 0) return 0;
   pollfd p{fd_, POLLIN, 0};
   const int ready = ::poll(&p, 1, 0);
   if (ready < 0) return 0;  // EINTR: nothing handled, the loop looks again
@@ -40,6 +41,9 @@ void ignoreMessage(const lcm_recv_buf_t*, const char*, void* seen) { *static_cas
 }  // namespace
 
 bool LcmBus::warmUp(const std::string& channel, const std::vector<uint8_t>& payload, int timeout_ms) {
+  if (fd_ < 0) {
+    return lcm_publish(lcm_, channel.c_str(), payload.data(), static_cast<unsigned int>(payload.size())) == 0;
+  }
   bool seen = false;
   lcm_subscription_t* s = lcm_subscribe(lcm_, channel.c_str(), &ignoreMessage, &seen);
   if (s == nullptr) return false;

@@ -14,7 +14,10 @@ namespace softarm::apps {
 
 class LcmBus {
  public:
-  explicit LcmBus(const std::string& url);  // throws std::runtime_error if LCM cannot start
+  // throws std::runtime_error if LCM cannot start. receive = false: publish
+  // only — LCM's receive thread never starts (asking for the descriptor or
+  // subscribing would start it), fileno() is -1 and nothing is ever handled.
+  explicit LcmBus(const std::string& url, bool receive = true);
   ~LcmBus();
   LcmBus(const LcmBus&) = delete;
   LcmBus& operator=(const LcmBus&) = delete;
@@ -33,7 +36,8 @@ class LcmBus {
   // Start-up: publishes one message on `channel`, subscribed for the purpose,
   // and handles it when it loops back (waiting up to timeout_ms). The first
   // lcm_handle() of a process makes glib allocate LCM's handle mutex; doing it
-  // here keeps that out of the loop. True if the message came back.
+  // here keeps that out of the loop. True if the message came back (publish
+  // only: true if it was published).
   bool warmUp(const std::string& channel, const std::vector<uint8_t>& payload, int timeout_ms);
 
  private:

@@ -24,11 +24,18 @@ std::optional<CommandLine> parseCommandLine(int argc, char** argv, int* exit_cod
                                                "permitted)");
   app.add_flag("--print-config", c.print_config, "print the effective config, defaults included, "
                                                  "as YAML and exit");
+  app.add_option("--sim-link-fd", c.sim_link_fd,
+                 "sim: an inherited SOCK_SEQPACKET socket to the plant (its --sim-link-fd): clock, "
+                 "mocap and contact come over it, the command goes over it too (all still on LCM)");
   if (const auto code = apps::parseCommandLine(app, "softarm-controller", argc, argv)) {
     *exit_code = *code;
     return std::nullopt;
   }
   c.clock = clock == "sim" ? ClockMode::kSim : ClockMode::kWall;
+  if (c.sim_link_fd && c.clock != ClockMode::kSim) {
+    *exit_code = apps::failWithLine("softarm-controller", 2, "--sim-link-fd is for --clock sim only");
+    return std::nullopt;
+  }
   return c;
 }
 

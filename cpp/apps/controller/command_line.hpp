@@ -2,6 +2,7 @@
 //
 //   softarm-controller --config FILE [--clock wall|sim] [--lcm-url URL]
 //                      [--rt-priority N] [--lock-memory] [--print-config]
+//                      [--sim-link-fd FD]
 #pragma once
 
 #include <optional>
@@ -18,6 +19,9 @@ struct CommandLine {
   std::optional<int> rt_priority;  // SCHED_FIFO priority 1..99
   bool lock_memory = false;
   bool print_config = false;
+  // sim: an inherited SOCK_SEQPACKET socket to softarm-plant (its --sim-link-fd;
+  // common/sim_link.hpp): the lockstep's round trip goes over it.
+  std::optional<int> sim_link_fd;
 };
 
 // Parses argv. Returns the options, or sets *exit_code and returns nullopt:

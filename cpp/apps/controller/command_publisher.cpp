@@ -6,7 +6,12 @@ CommandPublisher::CommandPublisher(LcmBus& bus, std::string channel, int n, doub
     : bus_(bus), channel_(std::move(channel)), message_(n, p_bias) {}
 
 bool CommandPublisher::send() {
-  return message_.encode() && bus_.publish(channel_, message_.data(), message_.size());
+  if (!message_.encode()) return false;
+  if (link_ != nullptr && link_good_ &&
+      !link_->send(channel_, message_.data(), static_cast<size_t>(message_.size()))) {
+    link_good_ = false;
+  }
+  return bus_.publish(channel_, message_.data(), message_.size());
 }
 
 bool CommandPublisher::publish(const ValveCommand& command, int64_t seq, int64_t mocap_utime) {

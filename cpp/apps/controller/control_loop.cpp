@@ -8,6 +8,7 @@
 #include <cerrno>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <utility>
 
@@ -33,22 +34,26 @@ PhaseLockParams phaseLockParams(double rate) {
 
 }  // namespace
 
-ControlLoop::ControlLoop(const DaemonConfig& config, ClockMode clock, LcmBus& bus, SdNotifier& notifier)
+ControlLoop::ControlLoop(const DaemonConfig& config, ClockMode clock, LcmBus& bus, SdNotifier& notifier,
+                         apps::SimLink* link)
     : config_(config),
       clock_(clock),
       bus_(bus),
       notifier_(notifier),
+      link_(link),
       step_(config.controller, counters_),
       n_(step_.controller().model().n()),
       channels_(config.lcm.channel_prefix),
       table_(probe_.available()),
-      inputs_(bus.get(), channels_, clock == ClockMode::kSim, config.controller.valves.monitor, counters_,
-              &last_now_utime_),
+      inputs_(bus.get(), channels_, clock == ClockMode::kSim, config.controller.valves.monitor,
+              link != nullptr, counters_, &last_now_utime_),
       commands_(bus, channels_.valve_cmd, n_, config.controller.actuation.p_bias),
       status_(bus, channels_.status, n_, table_),
       phase_lock_(phaseLockParams(config.controller.rate)),
       period_ns_(std::llround(1e9 / config.controller.rate)),
-      period_us_(std::llround(1e6 / config.controller.rate)) {}
+      period_us_(std::llround(1e6 / config.controller.rate)) {
+  commands_.attachLink(link_);
+}
 
 int64_t ControlLoop::wallUtime(int64_t monotonic_ns) const {
   return realtime_base_us_ + (monotonic_ns - monotonic_base_ns_) / 1000;
@@ -142,16 +147,50 @@ void ControlLoop::runSim(const volatile std::sig_atomic_t* stop, const sigset_t&
       wait = std::min(wait, std::max<int64_t>(0, next_watchdog_ns_ - monotonicNs()));
     }
     if (inputs_.clockPending()) onClock(inputs_.takeClock());
-    pollfd p{bus_.fileno(), POLLIN, 0};
+    if (link_ != nullptr && !commands_.linkGood()) {
+      dropLink(link_->peerClosed() ? nullptr : link_->errorText().c_str());
+    }
+    // Negative descriptors are ignored by ppoll: the bus's when it only
+    // publishes (with the link), the link's once it is gone.
+    pollfd p[2] = {{bus_.fileno(), POLLIN, 0}, {link_ != nullptr ? link_->fileno() : -1, POLLIN, 0}};
     const timespec ts = toTimespec(wait);
-    const int ready = ppoll(&p, 1, &ts, &wait_mask);
+    const int ready = ppoll(p, 2, &ts, &wait_mask);
     // One message at a time: a clock is ticked (above, next round) before
-    // anything that came after it is handled.
-    if (ready > 0 && (p.revents & POLLIN) && bus_.handleOne() < 0) {
+    // anything that came after it is handled. The link first: the lockstep.
+    if (ready > 0 && link_ != nullptr && p[1].revents != 0) {
+      takeFromLink();
+    } else if (ready > 0 && (p[0].revents & POLLIN) && bus_.handleOne() < 0) {
       counters_.add(DaemonCounter::kLcmErrors);
     }
     watchdog(monotonicNs());
   }
+}
+
+void ControlLoop::takeFromLink() {
+  while (!inputs_.clockPending()) {
+    switch (link_->receive()) {
+      case apps::SimLink::Receive::kNone: return;
+      case apps::SimLink::Receive::kMessage:
+        if (!inputs_.fromLink(link_->channel(), link_->data(), link_->size())) {
+          counters_.add(DaemonCounter::kSimLinkErrors);
+        }
+        break;
+      case apps::SimLink::Receive::kTruncated: counters_.add(DaemonCounter::kSimLinkErrors); break;
+      case apps::SimLink::Receive::kClosed: return dropLink(nullptr);
+      case apps::SimLink::Receive::kFailed: return dropLink(link_->errorText().c_str());
+    }
+  }
+}
+
+// The plant closed its end (its run ended, or it died; why == nullptr) or the
+// link failed: no clock can come any more, as when a plant stops publishing on
+// LCM. The daemon stays up, idle, until it is stopped.
+void ControlLoop::dropLink(const char* why) {
+  if (why != nullptr) counters_.add(DaemonCounter::kSimLinkErrors);
+  std::fprintf(stderr, "softarm-controller: the sim link to the plant is closed after seq %lld (%s)\n",
+               static_cast<long long>(last_seq_), why != nullptr ? why : "by the plant");
+  commands_.attachLink(nullptr);
+  link_ = nullptr;
 }
 
 // The lockstep's rules (SPEC 3 "Time", 4): a run starts at seq 0, utime 0;

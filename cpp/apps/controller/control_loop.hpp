@@ -34,6 +34,7 @@
 
 #include "common/allocation_probe.hpp"
 #include "command_publisher.hpp"
+#include "common/sim_link.hpp"
 #include "daemon_config.hpp"
 #include "daemon_counters.hpp"
 #include "input_channels.hpp"
@@ -57,7 +58,9 @@ class ControlLoop {
  public:
   static constexpr int kMaxMessagesPerTick = 256;
 
-  ControlLoop(const DaemonConfig& config, ClockMode clock, LcmBus& bus, SdNotifier& notifier);
+  // link: sim mode's direct link to the plant (--sim-link-fd; not owned), or null.
+  ControlLoop(const DaemonConfig& config, ClockMode clock, LcmBus& bus, SdNotifier& notifier,
+              apps::SimLink* link = nullptr);
 
   // Runs until *stop is set. wait_mask: the signal mask while waiting for
   // LCM in sim mode (SIGINT/SIGTERM unblocked; they are blocked otherwise).
@@ -81,6 +84,9 @@ class ControlLoop {
   void lockPhase(int64_t wake_ns, int64_t wake_realtime_us, int64_t deadline_ns);
   void runSim(const volatile std::sig_atomic_t* stop, const sigset_t& wait_mask);
   void onClock(const InputChannels::ClockHeader& clock);
+  // Hands the link's frames to the inputs until a clock is pending or none is left.
+  void takeFromLink();
+  void dropLink(const char* why);  // why: null when the plant closed its end
   // start_ns: the wake-up (wall) or the clock's receipt (sim), where compute
   // starts; inputs_ns: where the tick's own work starts (after the drain).
   void tick(int64_t now_utime, int64_t seq, int64_t start_ns, int64_t inputs_ns);
@@ -92,6 +98,7 @@ class ControlLoop {
   ClockMode clock_;
   LcmBus& bus_;
   SdNotifier& notifier_;
+  apps::SimLink* link_;
   AllocationProbe probe_;
   DaemonCounters counters_;
   ControllerStep step_;  // the Controller and what a tick does to its inputs

@@ -33,8 +33,8 @@ const char* channelWhat(InputChannel c) {
 }  // namespace
 
 InputChannels::InputChannels(lcm_t* lcm, const ChannelNames& names, bool sim_clock, bool valves,
-                             DaemonCounters& counters, const int64_t* now_utime)
-    : lcm_(lcm), counters_(counters), now_utime_(now_utime) {
+                             bool sim_link, DaemonCounters& counters, const int64_t* now_utime)
+    : lcm_(lcm), names_(names), counters_(counters), now_utime_(now_utime) {
   for (RawMessage& m : mocap_.slots()) m.bytes.resize(kMaxMocapFrameBytes);
   mocap_message_.bodies.reserve(kMaxMocapBodies);
   frame_.bodies.reserve(kMaxMocapBodies);
@@ -47,6 +47,10 @@ InputChannels::InputChannels(lcm_t* lcm, const ChannelNames& names, bool sim_clo
       subscriptions_.push_back(s);
     }
   };
+  // With the sim link nothing is subscribed: a subscription starts LCM's
+  // receive thread, which then wakes for every datagram of the group — the
+  // lockstep's own, several a tick. The scenario's tasks ride in the clocks.
+  if (sim_link) return;
   add(names.mocap, &InputChannels::onMocap);
   add(names.contact, &InputChannels::onContact);
   add(names.task, &InputChannels::onTask);
@@ -69,6 +73,19 @@ void InputChannels::onTask(const lcm_recv_buf_t* rbuf, const char*, void* self) 
 }
 void InputChannels::onSimClock(const lcm_recv_buf_t* rbuf, const char*, void* self) {
   static_cast<InputChannels*>(self)->simClock(rbuf->data, rbuf->data_size);
+}
+
+bool InputChannels::fromLink(const char* channel, const void* data, size_t size) {
+  if (names_.sim_clock == channel) {
+    simClock(data, size);
+  } else if (names_.mocap == channel) {
+    mocap(data, size);
+  } else if (names_.contact == channel) {
+    contact(data, size);
+  } else {
+    return false;
+  }
+  return true;
 }
 
 void InputChannels::onValveState(const lcm_recv_buf_t* rbuf, const char*, void* self) {

@@ -63,9 +63,10 @@ class InputChannels {
   static constexpr size_t kClockBytes = 256 * 1024;
 
   // Subscribes on `lcm` (the sim clock only with sim_clock, the valve states
-  // only with valves); counts into `counters` with the time *now_utime (the
-  // loop's last tick).
-  InputChannels(lcm_t* lcm, const ChannelNames& names, bool sim_clock, bool valves,
+  // only with valves; nothing at all with sim_link: mocap, contact and the
+  // clock come over the link, fromLink(), and tasks only in clocks); counts into `counters`
+  // with the time *now_utime (the loop's last tick). `names` must outlive it.
+  InputChannels(lcm_t* lcm, const ChannelNames& names, bool sim_clock, bool valves, bool sim_link,
                 DaemonCounters& counters, const int64_t* now_utime);
   ~InputChannels();
   InputChannels(const InputChannels&) = delete;
@@ -81,6 +82,10 @@ class InputChannels {
   // The oldest queued task: true with `out` decoded; false when the queue is
   // empty. Tasks whose layout is bad are counted and skipped.
   bool takeTask(softarm::task_command_t& out);
+
+  // A message that came over the sim link, as if LCM had delivered it on
+  // `channel`: false (nothing kept) for a channel the link does not carry.
+  bool fromLink(const char* channel, const void* data, size_t size);
 
   bool clockPending() const { return clock_pending_; }
   struct ClockHeader {
@@ -108,6 +113,7 @@ class InputChannels {
   void wireReject(InputChannel channel, WireError error);
 
   lcm_t* lcm_;
+  const ChannelNames& names_;
   DaemonCounters& counters_;
   std::vector<lcm_subscription_t*> subscriptions_;
 

@@ -18,6 +18,7 @@
 #include "common/exit_message.hpp"
 #include "common/lcm_bus.hpp"
 #include "common/sd_notify.hpp"
+#include "common/sim_link.hpp"
 #include "common/signals.hpp"
 #include "config_printer.hpp"
 #include "control_loop.hpp"
@@ -74,17 +75,26 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "softarm-controller: warning: sd_notify disabled: %s\n", notifier.problem().c_str());
   }
   try {
-    LcmBus bus(config.lcm.url);
+    std::unique_ptr<softarm::apps::SimLink> link;
+    if (options->sim_link_fd) {
+      try {
+        link = std::make_unique<softarm::apps::SimLink>(*options->sim_link_fd);
+      } catch (const std::invalid_argument& e) {
+        return fail(2, e.what());
+      }
+    }
+    // With the sim link the daemon only publishes on LCM (input_channels.hpp).
+    LcmBus bus(config.lcm.url, link == nullptr);
     // On the heap: its timing histograms are ~0.6 MB.
-    auto loop_owner = std::make_unique<ControlLoop>(config, options->clock, bus, notifier);
+    auto loop_owner = std::make_unique<ControlLoop>(config, options->clock, bus, notifier, link.get());
     ControlLoop& loop = *loop_owner;
     // After every allocation of the start-up, before the first tick.
     applyRealtime(options->rt_priority, options->lock_memory);
     const bool sim = options->clock == ClockMode::kSim;
-    std::fprintf(stderr, "softarm-controller: %s clock, %g Hz, %d segments, LCM %s, channels %s*\n",
+    std::fprintf(stderr, "softarm-controller: %s clock, %g Hz, %d segments, LCM %s, channels %s*%s\n",
                  sim ? "sim" : "wall", config.controller.rate,
                  static_cast<int>(config.controller.robot.model.lengths.size()), config.lcm.url.c_str(),
-                 config.lcm.channel_prefix.c_str());
+                 config.lcm.channel_prefix.c_str(), link ? ", sim link to the plant" : "");
     notifier.notify(sim ? "READY=1\nSTATUS=running, sim clock" : "READY=1\nSTATUS=running, wall clock");
     loop.run(&g_stop, wait_mask, encodeStartupMessage(config, options->config_path, options->clock));
     loop.shutdown();

@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <memory>
 
 #include "plant_messages.hpp"
 #include "softarm/recorder_ack_t.hpp"
@@ -134,8 +135,9 @@ namespace {
 // The recorder's acknowledgements (sim mode with a recorder in the lockstep).
 class AckListener {
  public:
-  void handle(const lcm::ReceiveBuffer*, const std::string&, const softarm::recorder_ack_t* msg) {
-    if (msg->seq > acked_) acked_ = msg->seq;
+  void handle(const lcm::ReceiveBuffer*, const std::string&, const softarm::recorder_ack_t* msg) { take(*msg); }
+  void take(const softarm::recorder_ack_t& msg) {
+    if (msg.seq > acked_) acked_ = msg.seq;
   }
   int64_t acked() const { return acked_; }
 
@@ -143,32 +145,124 @@ class AckListener {
   int64_t acked_ = -1;
 };
 
-enum class WaitResult { kAnswered, kStopped, kTimedOut, kFailed };
+enum class WaitResult { kAnswered, kStopped, kTimedOut, kFailed, kLinkClosed };
+
+// sim with --sim-link-fd / --recorder-link-fd: the controller's commands and
+// the recorder's acks arrive over links (common/sim_link.hpp), each frame on
+// <prefix>VALVE_CMD decoded into the listener, each on <prefix>RECORDER_ACK
+// into the acks; anything else is counted and dropped.
+class LinkReader {
+ public:
+  LinkReader(apps::SimLink& link, const char* peer, const MessageOut& out, ValveListener* listener,
+             AckListener* acks)
+      : link_(link),
+        peer_(peer),
+        valve_channel_(out.channel(Channel::kValveCmd)),
+        ack_channel_(out.channel(Channel::kRecorderAck)),
+        listener_(listener),
+        acks_(acks) {}
+
+  int fileno() const { return link_.fileno(); }
+  const char* peer() const { return peer_; }
+  // Takes every frame queued; false once the peer closed its end.
+  bool drain() {
+    for (;;) {
+      switch (link_.receive()) {
+        case apps::SimLink::Receive::kNone: return true;
+        case apps::SimLink::Receive::kMessage: take(); break;
+        case apps::SimLink::Receive::kTruncated: ++other_; break;
+        case apps::SimLink::Receive::kClosed:
+        case apps::SimLink::Receive::kFailed: return false;
+      }
+    }
+  }
+  long other() const { return other_; }
+  std::string closedText() const {
+    return link_.errorText().empty() ? std::string("the ") + peer_ + " closed it" : link_.errorText();
+  }
+
+ private:
+  void take() {
+    const int size = static_cast<int>(link_.size());
+    if (listener_ != nullptr && valve_channel_ == link_.channel() &&
+        command_.decode(link_.data(), 0, size) == size) {
+      listener_->take(command_);
+    } else if (acks_ != nullptr && ack_channel_ == link_.channel() && ack_.decode(link_.data(), 0, size) == size) {
+      acks_->take(ack_);
+    } else {
+      ++other_;
+    }
+  }
+
+  apps::SimLink& link_;
+  const char* peer_;
+  const std::string& valve_channel_;
+  const std::string& ack_channel_;
+  ValveListener* listener_;
+  AckListener* acks_;
+  softarm::valve_command_t command_;
+  softarm::recorder_ack_t ack_;
+  long other_ = 0;
+};
+
+// sim: waits up to timeout_ns for the links and LCM (if `lcm`: only when
+// something is subscribed there; asking LCM for its descriptor starts its
+// receive thread) and handles what arrived: each link's whole queue, one LCM
+// message. *closed: the reader whose peer closed its end, if one did.
+Wait waitSim(lcm::LCM* lcm, LinkReader* const* links, int num_links, int64_t timeout_ns, const sigset_t& mask,
+             const LinkReader** closed) {
+  pollfd fds[3];
+  nfds_t count = 0;
+  for (int i = 0; i < num_links; ++i) fds[count++] = pollfd{links[i] != nullptr ? links[i]->fileno() : -1, POLLIN, 0};
+  if (lcm != nullptr) fds[count++] = pollfd{lcm->getFileno(), POLLIN, 0};
+  if (timeout_ns < 0) timeout_ns = 0;
+  const timespec ts{static_cast<time_t>(timeout_ns / 1000000000),
+                    static_cast<long>(timeout_ns % 1000000000)};
+  const int ready = ppoll(fds, count, &ts, &mask);
+  if (ready < 0) return errno == EINTR ? Wait::kIdle : Wait::kFailed;
+  if (ready == 0) return Wait::kIdle;
+  Wait result = Wait::kIdle;
+  for (int i = 0; i < num_links; ++i) {
+    if (fds[i].revents == 0) continue;
+    if (!links[i]->drain()) *closed = links[i];
+    result = Wait::kHandled;
+  }
+  if (lcm != nullptr && (fds[count - 1].revents & POLLIN)) {
+    if (lcm->handle() != 0) return Wait::kFailed;
+    result = Wait::kHandled;
+  }
+  return result;
+}
 
 // Waits (bounded by `timeout` wall seconds) until answered(), re-sending the
 // clock every `resend_every` ns meanwhile (re-sends are transport: not logged).
 // A wrong-sized command or a stop signal ends the wait too (the caller looks).
+// What the link mode held back for the bus is published first.
 template <class Answered>
-WaitResult awaitAnswer(lcm::LCM& lcm, SimLockstep& lockstep, const Answered& answered, double timeout,
-                       int64_t resend_every, const ClockOptions& options, const ValveListener& listener) {
+WaitResult awaitAnswer(lcm::LCM* lcm, LinkReader* const* links, int num_links, MessageSink& out,
+                       SimLockstep& lockstep, const Answered& answered, double timeout, int64_t resend_every,
+                       const ClockOptions& options, const ValveListener& listener, const LinkReader** closed) {
   const int64_t start = monotonicNs();
   const int64_t deadline = start + std::llround(timeout * 1e9);
   int64_t next_resend = start + resend_every;
-  while (!answered()) {
+  for (;;) {
+    out.flushBus();
+    if (answered()) return WaitResult::kAnswered;
+    if (*closed != nullptr || !out.linkGood()) return WaitResult::kLinkClosed;
     if (g_stop || listener.wrongSize() != 0) return WaitResult::kStopped;
     const int64_t now = monotonicNs();
     if (now >= deadline) return WaitResult::kTimedOut;
     if (now >= next_resend) {
       lockstep.resendClock();  // transport: not logged
       next_resend += resend_every;
+      continue;
     }
     const int64_t wake = std::min(deadline, next_resend);
-    if (waitAndHandle(lcm, wake - now, options.wait_mask) == Wait::kFailed) {
+    if (waitSim(lcm, links, num_links, wake - now, options.wait_mask, closed) == Wait::kFailed) {
       std::fprintf(stderr, "softarm-plant: LCM receive failed on %s\n", options.lcm_url.c_str());
       return WaitResult::kFailed;
     }
   }
-  return WaitResult::kAnswered;
 }
 
 int recorderTimeout(const MessageSink& out, int64_t seq, double timeout, int64_t t_ns,
@@ -181,21 +275,42 @@ int recorderTimeout(const MessageSink& out, int64_t seq, double timeout, int64_t
   return 3;
 }
 
+int linkClosed(const MessageSink& out, const LinkReader* closed, int64_t seq) {
+  std::fprintf(stderr, "softarm-plant: the sim link to the %s is gone at seq %" PRId64 " (%s)\n",
+               closed != nullptr ? closed->peer() : "controller", seq,
+               (closed != nullptr ? closed->closedText() : out.linkError()).c_str());
+  return 3;
+}
+
 }  // namespace
 
 int runSimClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const ClockOptions& options) {
   const plant::PlantConfig& config = plant.config();
   const int n = plant.n();
   ValveListener listener(n);
-  lcm::Subscription* sub =
-      lcm.subscribe(out.channel(Channel::kValveCmd), &ValveListener::handle, &listener);
-  sub->setQueueCapacity(1000);  // a burst of stray commands must not drop the awaited one
   AckListener acks;
+  // With a link the commands (the acks) come over it, not from the bus, where
+  // the same messages also go, for the log and every other listener. With
+  // both nothing is subscribed on LCM, and its receive thread never starts.
+  std::unique_ptr<LinkReader> controller_link, recorder_link;
+  lcm::Subscription* sub = nullptr;
+  if (options.link != nullptr) {
+    controller_link = std::make_unique<LinkReader>(*options.link, "controller", out, &listener, nullptr);
+    out.attachLink(options.link);
+  } else {
+    sub = lcm.subscribe(out.channel(Channel::kValveCmd), &ValveListener::handle, &listener);
+    sub->setQueueCapacity(1000);  // a burst of stray commands must not drop the awaited one
+  }
   lcm::Subscription* ack_sub = nullptr;
-  if (options.recorder) {
+  if (options.recorder_link != nullptr) {
+    recorder_link = std::make_unique<LinkReader>(*options.recorder_link, "recorder", out, nullptr, &acks);
+  } else if (options.recorder) {
     ack_sub = lcm.subscribe(out.channel(Channel::kRecorderAck), &AckListener::handle, &acks);
     ack_sub->setQueueCapacity(1000);
   }
+  lcm::LCM* listened = sub != nullptr || ack_sub != nullptr ? &lcm : nullptr;
+  LinkReader* links[2] = {controller_link.get(), recorder_link.get()};
+  const LinkReader* closed = nullptr;
   SimLockstep lockstep(plant, out, options.tasks);
   const int64_t period = plant.periodNs();
   // A clock message can be lost (UDP; a flood on the bus): every clock is
@@ -219,16 +334,18 @@ int runSimClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const Cloc
       return listener.received() && (!options.recorder || acks.acked() >= must_be_acked);
     };
     const int64_t resend_every = k == 0 ? kStartupResendNs : kResendNs;
-    const WaitResult w = awaitAnswer(lcm, lockstep, answered, timeout, resend_every, options, listener);
+    const WaitResult w = awaitAnswer(listened, links, 2, out, lockstep, answered, timeout, resend_every, options,
+                                     listener, &closed);
     if (w == WaitResult::kFailed) return 3;
+    if (w == WaitResult::kLinkClosed) return linkClosed(out, closed, k);
     if (w == WaitResult::kTimedOut) {
       if (!listener.received()) {
         std::fprintf(stderr,
                      "softarm-plant: no %s with seq %" PRId64 " within %.3g s after %s (sim time "
-                     "%.6f s): is a controller running with --clock sim on %s?\n",
+                     "%.6f s): is a controller running with --clock sim on %s%s?\n",
                      out.channel(Channel::kValveCmd).c_str(), k, timeout,
                      out.channel(Channel::kSimClock).c_str(), static_cast<double>(t_k) * 1e-9,
-                     options.lcm_url.c_str());
+                     options.lcm_url.c_str(), controller_link ? " (and the other end of --sim-link-fd)" : "");
         return 3;
       }
       return recorderTimeout(out, must_be_acked, timeout, t_k, options);
@@ -238,22 +355,27 @@ int runSimClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const Cloc
     lockstep.apply(listener, k);
     lockstep.finish(k);
   }
+  out.flushBus();
+  out.attachLink(nullptr);  // the controller may close the link now: re-sends go on the bus only
   if (options.recorder && k > 0 && !g_stop) {
     // The last clocks are in flight to the recorder (up to the window): the
     // run ends once it has them all (it acknowledges the newest when the bus
     // goes quiet), so no more than this last tick is unrecorded at exit.
     const auto recorded = [&] { return acks.acked() >= k - 1; };
     const double timeout = config.sim.reply_timeout;
-    const WaitResult w = awaitAnswer(lcm, lockstep, recorded, timeout, kResendNs, options, listener);
+    links[0] = nullptr;
+    const WaitResult w =
+        awaitAnswer(listened, links, 2, out, lockstep, recorded, timeout, kResendNs, options, listener, &closed);
     if (w == WaitResult::kFailed) return 3;
+    if (w == WaitResult::kLinkClosed) return linkClosed(out, closed, k);
     if (w == WaitResult::kTimedOut) return recorderTimeout(out, k - 1, timeout, (k - 1) * period, options);
   }
   const double loop_s = static_cast<double>(monotonicNs() - loop_start) * 1e-9;
   std::fprintf(stderr, "softarm-plant: sim clock stopped at %.6f s after %" PRId64
                        " ticks in %.3f s wall (%ld stray commands ignored, %ld non-finite)\n",
-               static_cast<double>(plant.nowNs()) * 1e-9, k, loop_s, listener.ignored(),
-               listener.nonFinite());
-  lcm.unsubscribe(sub);
+               static_cast<double>(plant.nowNs()) * 1e-9, k, loop_s,
+               listener.ignored() + (controller_link ? controller_link->other() : 0), listener.nonFinite());
+  if (sub != nullptr) lcm.unsubscribe(sub);
   if (ack_sub != nullptr) lcm.unsubscribe(ack_sub);
   return 0;
 }

@@ -30,6 +30,7 @@
 #include <string>
 #include <vector>
 
+#include "common/sim_link.hpp"
 #include "plant_outputs.hpp"
 #include "sim_lockstep.hpp"
 #include "softarm/plant/plant.hpp"
@@ -53,6 +54,12 @@ struct ClockOptions {
   // the host's (a mocap rig's crystal): its periods, and so its frames, come
   // that much sooner; stamps stay on the host's clock, as a bridge's are.
   double clock_drift_ppm = 0.0;
+  // sim: the direct link to the controller (--sim-link-fd; common/sim_link.hpp),
+  // or null: the lockstep over LCM alone.
+  apps::SimLink* link = nullptr;
+  // sim with recorder: the acks over a link from softarm-recorder
+  // (--recorder-link-fd; its --ack-link-fd) instead of from the bus, or null.
+  apps::SimLink* recorder_link = nullptr;
 };
 
 // Reads a task schedule: an LCM log whose events are task_command_t, each at

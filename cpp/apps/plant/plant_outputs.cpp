@@ -31,13 +31,35 @@ MessageSink::~MessageSink() {
   if (csv_ != nullptr) std::fclose(csv_);
 }
 
-void MessageSink::deliver(Channel c, const uint8_t* data, int size, int64_t log_utime, bool publish,
-                          bool log) {
-  const std::string& name = channel(c);
-  if (publish && lcm_ != nullptr && lcm_->publish(name, data, static_cast<unsigned>(size)) != 0) {
+void MessageSink::publish(const std::string& name, const uint8_t* data, int size) {
+  if (lcm_ != nullptr && lcm_->publish(name, data, static_cast<unsigned>(size)) != 0) {
     throw std::runtime_error("cannot publish on " + name);
   }
+}
+
+void MessageSink::deliver(Channel c, const uint8_t* data, int size, int64_t log_utime, bool publish_it,
+                          bool log) {
+  const std::string& name = channel(c);
+  if (publish_it && link_ == nullptr) {
+    publish(name, data, size);
+  } else if (publish_it) {
+    const bool for_controller = c == Channel::kSimClock || c == Channel::kMocap || c == Channel::kContact;
+    if (for_controller && linkGood() && !link_->send(name, data, static_cast<size_t>(size))) {
+      link_error_ = link_->errorText();
+    }
+    if (held_count_ == held_.size()) held_.emplace_back();
+    Held& h = held_[held_count_++];
+    h.channel = c;
+    h.bytes.assign(data, data + size);
+  }
   if (log_ && log) log_->write(name, log_utime, data, size);
+}
+
+void MessageSink::flushBus() {
+  for (size_t i = 0; i < held_count_; ++i) {
+    publish(channel(held_[i].channel), held_[i].bytes.data(), static_cast<int>(held_[i].bytes.size()));
+  }
+  held_count_ = 0;
 }
 
 void MessageSink::csvRow(const plant::PlantTruth& t) {

@@ -1,6 +1,12 @@
 // Where the plant's messages go: published on LCM (sim and wall modes) and/or
 // written to an LCM log file (--log, loop/event_log.hpp), plus the
 // ground truth as CSV (--csv). Channels are <prefix><NAME>.
+//
+// With a sim link (softarm-plant --sim-link-fd, common/sim_link.hpp) the
+// messages the controller acts on (clock, mocap, contact) go to it over the
+// link at once, and every message's LCM publish waits for flushBus(), which
+// the sim loop calls once the tick's clock is out: the bus gets the same
+// messages in the same order while the controller is already ticking.
 #pragma once
 
 #include <cstdint>
@@ -8,7 +14,9 @@
 #include <lcm/lcm-cpp.hpp>
 #include <memory>
 #include <string>
+#include <vector>
 
+#include "common/sim_link.hpp"
 #include "event_log.hpp"
 #include "message_out.hpp"
 #include "softarm/plant/plant.hpp"
@@ -27,11 +35,31 @@ class MessageSink : public MessageOut {
   void csvRow(const plant::PlantTruth& truth) override;
   void flush();
 
+  // Sends the controller's channels over `link` from now on (not owned; null: none).
+  void attachLink(apps::SimLink* link) { link_ = link; }
+  // Publishes on LCM what the link mode held back. Throws std::runtime_error
+  // if LCM refuses a message.
+  void flushBus();
+  // False once a send on the link failed (the controller closed its end):
+  // linkError() says why.
+  bool linkGood() const { return link_error_.empty(); }
+  const std::string& linkError() const { return link_error_; }
+
  protected:
   void deliver(Channel c, const uint8_t* data, int size, int64_t log_utime, bool publish, bool log) override;
 
  private:
+  void publish(const std::string& name, const uint8_t* data, int size);
+
   lcm::LCM* lcm_;
+  apps::SimLink* link_ = nullptr;
+  std::string link_error_;
+  struct Held {
+    Channel channel;
+    std::vector<uint8_t> bytes;
+  };
+  std::vector<Held> held_;  // link mode: this tick's messages for the bus, in order
+  size_t held_count_ = 0;   // slots of held_ in use (kept: their buffers are reused)
   std::unique_ptr<EventLogWriter> log_;
   std::FILE* csv_ = nullptr;
 };

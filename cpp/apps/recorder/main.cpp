@@ -17,9 +17,13 @@
 #include <CLI/CLI.hpp>
 #include <csignal>
 #include <cstdio>
+#include <memory>
+#include <optional>
+#include <stdexcept>
 #include <string>
 
 #include "common/parse_command_line.hpp"
+#include "common/sim_link.hpp"
 #include "common/signals.hpp"
 #include "recorder.hpp"
 
@@ -43,7 +47,18 @@ int main(int argc, char** argv) {
                  "newest once the bus is quiet (for softarm-plant --recorder-window >= N)")
       ->check(CLI::PositiveNumber);
   app.add_option("--channel-prefix", prefix, "channel prefix");
+  std::optional<int> ack_link_fd;
+  app.add_option("--ack-link-fd", ack_link_fd,
+                 "--ack: an inherited SOCK_SEQPACKET socket to softarm-plant (its --recorder-link-fd): "
+                 "each ack goes over it too");
   if (const auto code = softarm::apps::parseCommandLine(app, "softarm-recorder", argc, argv)) return *code;
+  if (ack_link_fd && !ack) return softarm::apps::failWithLine("softarm-recorder", 2, "--ack-link-fd needs --ack");
+  std::unique_ptr<softarm::apps::SimLink> ack_link;
+  try {
+    if (ack_link_fd) ack_link = std::make_unique<softarm::apps::SimLink>(*ack_link_fd, "--ack-link-fd");
+  } catch (const std::invalid_argument& e) {
+    return softarm::apps::failWithLine("softarm-recorder", 2, e.what());
+  }
 
   struct sigaction action {};
   action.sa_handler = onSignal;
@@ -59,7 +74,7 @@ int main(int argc, char** argv) {
   }
   int code = 0;
   try {
-    softarm::recorder::Recorder recorder(lcm, output, prefix, ack, ack_every);
+    softarm::recorder::Recorder recorder(lcm, output, prefix, ack, ack_every, ack_link.get());
     std::fprintf(stderr, "softarm-recorder: recording %s to %s%s\n", url.c_str(), output.c_str(),
                  ack ? " (acknowledging clocks)" : "");
     const int fd = lcm_get_fileno(lcm);

@@ -18,11 +18,12 @@ constexpr int kQueueCapacity = 100000;
 }  // namespace
 
 Recorder::Recorder(lcm_t* lcm, const std::string& path, const std::string& prefix, bool ack,
-                   int64_t ack_every)
+                   int64_t ack_every, apps::SimLink* ack_link)
     : lcm_(lcm),
       clock_channel_(prefix + "SIM_CLOCK"),
       ack_channel_(prefix + "RECORDER_ACK"),
       ack_(ack),
+      ack_link_(ack_link),
       ack_every_(ack_every < 1 ? 1 : ack_every) {
   log_ = lcm_eventlog_create(path.c_str(), "w");
   if (log_ == nullptr) throw std::runtime_error("cannot create the log " + path + ": " + std::strerror(errno));
@@ -97,8 +98,19 @@ void Recorder::acknowledge(int64_t seq, int64_t utime) {
   ack.events = events_;
   uint8_t buffer[64];
   const int ack_size = ack.getEncodedSize();
-  if (ack_size > static_cast<int>(sizeof buffer) || ack.encode(buffer, 0, ack_size) != ack_size ||
-      lcm_publish(lcm_, ack_channel_.c_str(), buffer, static_cast<unsigned int>(ack_size)) != 0) {
+  if (ack_size > static_cast<int>(sizeof buffer) || ack.encode(buffer, 0, ack_size) != ack_size) {
+    if (!failed_) std::fprintf(stderr, "softarm-recorder: encoding %s failed\n", ack_channel_.c_str());
+    failed_ = true;
+    return;
+  }
+  // The link first: the plant waits on it. A plant that has ended closed its
+  // end; the bus still gets the ack (the harness follows the log's acks).
+  if (ack_link_ != nullptr && !ack_link_->send(ack_channel_, buffer, static_cast<size_t>(ack_size))) {
+    std::fprintf(stderr, "softarm-recorder: the ack link to the plant is closed at seq %lld (%s)\n",
+                 static_cast<long long>(seq), ack_link_->errorText().c_str());
+    ack_link_ = nullptr;
+  }
+  if (lcm_publish(lcm_, ack_channel_.c_str(), buffer, static_cast<unsigned int>(ack_size)) != 0) {
     if (!failed_) std::fprintf(stderr, "softarm-recorder: publishing %s failed\n", ack_channel_.c_str());
     failed_ = true;
     return;

@@ -28,6 +28,7 @@
 #include <cstdint>
 #include <string>
 
+#include "common/sim_link.hpp"
 #include "softarm/sim_clock_t.hpp"
 
 namespace softarm::recorder {
@@ -37,7 +38,10 @@ class Recorder {
   // Opens `path` for writing (throws std::runtime_error). ack: publish
   // <prefix>RECORDER_ACK for the <prefix>SIM_CLOCKs recorded, each whose seq
   // is a multiple of ack_every (>= 1) and each re-sent one.
-  Recorder(lcm_t* lcm, const std::string& path, const std::string& prefix, bool ack, int64_t ack_every = 1);
+  // ack_link: each ack also goes over this link to the plant (--ack-link-fd;
+  // common/sim_link.hpp), before the bus; not owned, may be null.
+  Recorder(lcm_t* lcm, const std::string& path, const std::string& prefix, bool ack, int64_t ack_every = 1,
+           apps::SimLink* ack_link = nullptr);
   ~Recorder();
   Recorder(const Recorder&) = delete;
   Recorder& operator=(const Recorder&) = delete;
@@ -64,6 +68,7 @@ class Recorder {
   softarm::sim_clock_t clock_;  // the clock being acknowledged, decoded
   std::string clock_channel_, ack_channel_;
   bool ack_;
+  apps::SimLink* ack_link_;
   int64_t ack_every_;
   int64_t pending_seq_ = -1, pending_utime_ = 0;  // the newest clock recorded
   int64_t acked_seq_ = -1;                        // the newest clock acknowledged

@@ -51,6 +51,7 @@ const char* counterName(DaemonCounter c) {
     case DaemonCounter::kLoopPhaseLocks: return "loop.phase_locks";
     case DaemonCounter::kLoopPhaseUnlocks: return "loop.phase_unlocks";
     case DaemonCounter::kLcmErrors: return "lcm.errors";
+    case DaemonCounter::kSimLinkErrors: return "sim_link.errors";
     case DaemonCounter::kHeapAllocations: return "loop.heap_allocations";
     case DaemonCounter::kTaskHeapAllocations: return "task.heap_allocations";
     case DaemonCounter::kCount: break;

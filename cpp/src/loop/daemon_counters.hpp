@@ -62,6 +62,8 @@ enum class DaemonCounter : int {
   kLoopPhaseLocks,      // wall: times it locked
   kLoopPhaseUnlocks,    // wall: times it fell back to the plain grid (mocap stopped or jittered)
   kLcmErrors,           // lcm_handle / lcm_publish failures
+  kSimLinkErrors,       // sim --sim-link-fd: a frame dropped (too large, no channel, not ours), a send
+                        // failure, the plant's end closed
   kHeapAllocations,     // loop thread, outside task handling (only with the allocation probe)
   kTaskHeapAllocations, // loop thread, handling tasks (only with the allocation probe)
   kCount

@@ -40,6 +40,7 @@ from __future__ import annotations
 import os
 import select
 import shutil
+import socket
 import signal
 import tempfile
 import time
@@ -254,7 +255,11 @@ class Harness:
 
     def __init__(self, out_root: Union[str, Path, None] = None, progress: Callable[[str], None] = print,
                  network_mode: str = "auto", plots: bool = True, grace: float = 3.0,
-                 progress_every: float = 5.0, host_url: Optional[str] = None):
+                 progress_every: float = 5.0, host_url: Optional[str] = None, sim_links: bool = True):
+        """sim_links: in sim runs, the lockstep's round trips go over socket
+        pairs (the plant's --sim-link-fd and --recorder-link-fd; docs/TIME.md);
+        False: over LCM alone, as processes started by hand run it."""
+        self.sim_links = sim_links
         self.out_root = Path(out_root) if out_root is not None else None
         self.say = progress
         self.network_mode = network_mode
@@ -403,11 +408,20 @@ class Harness:
         # wake-ups preempted the plant or the daemon). wall: lcm-logger (no lockstep to take
         # part in); under SCHED_FIFO where permitted, -q (its once-a-second
         # summary line on disk stalled it).
+        # Its acks reach the plant over a socket pair (--ack-link-fd /
+        # --recorder-link-fd), and on the bus, for its log.
+        ack_link = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET) if sim and self.sim_links else None
         if sim:
-            recorder = sup.start("softarm-recorder", [binaries["recorder"], f"--lcm-url={_with_receive_buffer(url)}",
-                                                      "--output", log_path, "--ack",
-                                                      "--ack-every", str(RECORDER_ACK_EVERY)],
-                                 stop_signal=signal.SIGINT, batch=True)
+            argv = [binaries["recorder"], f"--lcm-url={_with_receive_buffer(url)}", "--output", log_path, "--ack",
+                    "--ack-every", str(RECORDER_ACK_EVERY)]
+            try:
+                recorder = sup.start("softarm-recorder",
+                                     argv + ([f"--ack-link-fd={ack_link[0].fileno()}"] if ack_link else []),
+                                     stop_signal=signal.SIGINT, batch=True,
+                                     pass_fds=[ack_link[0].fileno()] if ack_link else ())
+            finally:
+                if ack_link:
+                    ack_link[0].close()  # the recorder's end is the recorder's now
             wait_ready(recorder, "softarm-recorder: recording", 10.0, "recorder")
         else:
             recorder = sup.start("lcm-logger", [binaries["logger"], "-q", f"--lcm-url={_with_receive_buffer(url)}",
@@ -422,20 +436,37 @@ class Harness:
             chain = self._start_valve_chain(p, binaries, url, sup, monitor, failed, say)
         # Wall clock: the loop and the plant keep their deadlines on a busy
         # machine under SCHED_FIFO (where permitted; the sim lockstep needs none).
-        controller = sup.start("softarm-controller", [binaries["controller"], "--config", p.controller_config,
-                                                      "--clock", scenario.clock, "--lcm-url", url],
-                               fifo_priority=None if sim else 20)
-        # It prints this line once its LCM subscriptions are made.
-        wait_ready(controller, f"softarm-controller: {scenario.clock} clock", 15.0, "controller")
-        # The plant also records what it publishes and the commands it applies
-        # (--log): the reference the bus log is checked against.
-        plant_argv = [binaries["plant"], "--config", p.plant_config, "--clock", scenario.clock, "--lcm-url", url,
-                      "--duration", repr(scenario.duration), "--seed", str(run.seed), "--expect-segments",
-                      str(p.n), "--log", plant_log]
-        if sim:
-            schedule = write_task_schedule(p.directory / "tasks.lcmlog", p.messages)
-            plant_argv += ["--tasks", schedule, "--recorder", "--recorder-window", str(RECORDER_WINDOW)]
-        plant = sup.start("softarm-plant", plant_argv, fifo_priority=None if sim else 10)
+        # sim: the lockstep's round trip goes over a socket pair between the
+        # plant and the daemon (--sim-link-fd, cpp/apps/common/sim_link.hpp),
+        # 2 wake-ups a tick instead of LCM's 4; everything is on the bus too.
+        link = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET) if sim and self.sim_links else None
+        try:
+            controller_argv = [binaries["controller"], "--config", p.controller_config, "--clock", scenario.clock,
+                               "--lcm-url", url]
+            if link:
+                controller_argv.append(f"--sim-link-fd={link[0].fileno()}")
+            controller = sup.start("softarm-controller", controller_argv, fifo_priority=None if sim else 20,
+                                   pass_fds=[link[0].fileno()] if link else ())
+            if link:
+                link[0].close()  # the daemon's end is the daemon's now
+            # It prints this line once its LCM subscriptions are made.
+            wait_ready(controller, f"softarm-controller: {scenario.clock} clock", 15.0, "controller")
+            # The plant also records what it publishes and the commands it applies
+            # (--log): the reference the bus log is checked against.
+            plant_argv = [binaries["plant"], "--config", p.plant_config, "--clock", scenario.clock, "--lcm-url",
+                          url, "--duration", repr(scenario.duration), "--seed", str(run.seed), "--expect-segments",
+                          str(p.n), "--log", plant_log]
+            if sim:
+                schedule = write_task_schedule(p.directory / "tasks.lcmlog", p.messages)
+                plant_argv += ["--tasks", schedule, "--recorder", "--recorder-window", str(RECORDER_WINDOW)]
+            if link:
+                plant_argv += [f"--sim-link-fd={link[1].fileno()}", f"--recorder-link-fd={ack_link[1].fileno()}"]
+            plant = sup.start("softarm-plant", plant_argv, fifo_priority=None if sim else 10,
+                              pass_fds=[link[1].fileno(), ack_link[1].fileno()] if link else ())
+        finally:
+            for pair in (link, ack_link):
+                for end in pair or ():
+                    end.close()
         monitor.wall_start = time.monotonic()
         if not sim:
             monitor.utime0 = int(time.time() * 1e6)

@@ -143,9 +143,10 @@ class Supervisor:
 
     def start(self, name: str, argv: Sequence[str], stop_signal: int = signal.SIGTERM,
               env: Optional[Dict[str, str]] = None, fifo_priority: Optional[int] = None,
-              batch: bool = False) -> Child:
+              batch: bool = False, pass_fds: Sequence[int] = ()) -> Child:
         """fifo_priority: run it under SCHED_FIFO at this priority where permitted;
-        batch: under SCHED_BATCH (its wake-ups do not preempt other processes)."""
+        batch: under SCHED_BATCH (its wake-ups do not preempt other processes);
+        pass_fds: descriptors the child inherits (at the same numbers)."""
         if name in self.children and self.children[name].running():
             raise RuntimeError(f"{name} is already running")
         self.directory.mkdir(parents=True, exist_ok=True)
@@ -154,6 +155,7 @@ class Supervisor:
         try:
             proc = subprocess.Popen([str(a) for a in argv], stdout=out, stderr=err,
                                     stdin=subprocess.DEVNULL, env=env, start_new_session=True,
+                                    pass_fds=tuple(pass_fds),
                                     preexec_fn=_child_setup(os.getpid(), fifo_priority, batch))
         except BaseException:
             out.close()
