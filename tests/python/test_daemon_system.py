@@ -199,6 +199,14 @@ def test_wall_clock_status_fields_and_timing(session, tmp_path):
     assert end.task_mode == 1 and end.tick + end.overruns > 2000
     k = counters(end)  # the phase lock's state: reported (whether it locked depends on the load)
     assert k["loop.phase_locked"] in (0, 1) and k["loop.phase_locks"] >= k["loop.phase_unlocks"] >= 0, k
+    # Locked, a frame received before its deadline is ticked on at once (an
+    # early tick, in that period's place: one tick per period, the command
+    # steps below). Unlocked there are none.
+    assert 0 <= k["loop.early_ticks"] <= end.tick, k
+    if k["loop.phase_locks"] == 0:
+        assert k["loop.early_ticks"] == 0, k
+    elif k["loop.phase_locked"]:
+        assert k["loop.early_ticks"] > 0, k
     assert 0.0 <= end.mocap_age < 1.0  # fresh: within the (relaxed) timeout
     assert end.transitions_total >= end.num_transitions == len(end.transitions) >= 1
     assert end.transitions[-1].reason == "task CURVATURE"

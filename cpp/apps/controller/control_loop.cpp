@@ -81,26 +81,30 @@ void ControlLoop::runWall(const volatile std::sig_atomic_t* stop) {
   realtime_base_us_ = realtimeUs();
   int64_t deadline = monotonic_base_ns_ + period_ns_;
   while (!*stop) {
-    const timespec ts = toTimespec(deadline);
-    int rc;
-    do {
-      rc = clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
-    } while (rc == EINTR && !*stop);
+    // The tick of this deadline's period: at the deadline, or — locked to the
+    // mocap — as soon as a frame is received before it (waitForTick).
+    int64_t wake = 0, drained = 0;
+    const bool early = waitForTick(deadline, stop, &wake, &drained);
     if (*stop) break;
-    const int64_t wake = monotonicNs();
-    const int64_t wake_realtime_us = realtimeUs();  // vDSO: converts the receipts, below
-    timing_.add(TimingStats::kWakeLatency, wake - deadline, wake);
-    bool hit_limit = false;
-    if (bus_.drain(kMaxMessagesPerTick, &hit_limit) < 0) counters_.add(DaemonCounter::kLcmErrors);
-    if (hit_limit) counters_.add(DaemonCounter::kLoopDrainLimit);
-    const int64_t drained = monotonicNs();
+    if (early) {
+      counters_.add(DaemonCounter::kLoopEarlyTicks);
+    } else {
+      timing_.add(TimingStats::kWakeLatency, wake - deadline, wake);
+      bool hit_limit = false;
+      if (bus_.drain(kMaxMessagesPerTick, &hit_limit) < 0) counters_.add(DaemonCounter::kLcmErrors);
+      if (hit_limit) counters_.add(DaemonCounter::kLoopDrainLimit);
+      drained = monotonicNs();
+    }
     timing_.addPart(TimingStats::kDrain, drained - wake);
-    // The tick's time is its deadline on the realtime scale: commands carry
-    // it (utime steps show skipped deadlines), inputs are judged against it
-    // (a frame received after the deadline is a wake-up latency early, far
-    // inside max_clock_skew unless the tick itself is that late).
+    // The tick's time is its deadline on the realtime scale, early or not:
+    // commands carry it (utime steps show skipped deadlines), inputs are
+    // judged against it (a frame received after the deadline is a wake-up
+    // latency early, far inside max_clock_skew unless the tick itself is that
+    // late), the estimator predicts to it.
     tick(wallUtime(deadline), ++wall_seq_, wake, drained);
-    lockPhase(wake, wake_realtime_us, deadline);
+    // Both clocks read together (vDSO) convert the receipts, in lockPhase.
+    const int64_t now_ns = monotonicNs();
+    lockPhase(now_ns, realtimeUs(), deadline);
     // One period on, moved by the lock by at most max_step (1 % of a period):
     // consecutive deadlines are 0.99 to 1.01 periods apart, never closer.
     deadline += period_ns_ + phase_lock_.step(wake);
@@ -110,6 +114,47 @@ void ControlLoop::runWall(const volatile std::sig_atomic_t* stop) {
       const int64_t missed = (done - deadline) / period_ns_ + 1;
       deadline += missed * period_ns_;
       overruns_ += missed;
+    }
+  }
+}
+
+// Unlocked (the plain grid): sleeps to the deadline. Locked: waits for LCM
+// until the deadline and handles what arrives as it arrives; a mocap datagram
+// among it is the early tick's cue — the tick of this period happens now,
+// with that frame, instead of at the deadline, and the next one waits for the
+// next deadline: one tick per period, never two for one. When locked the
+// frames come a margin before the deadlines, so an early tick is that margin
+// early; one that came late (after the last tick: a stalled source or
+// network) no longer waits a whole period. On return *wake is when the loop
+// woke for the tick; for an early tick *drained is when LCM's queue was empty.
+bool ControlLoop::waitForTick(int64_t deadline, const volatile std::sig_atomic_t* stop, int64_t* wake,
+                              int64_t* drained) {
+  if (!phase_lock_.locked()) {
+    const timespec ts = toTimespec(deadline);
+    int rc;
+    do {
+      rc = clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
+    } while (rc == EINTR && !*stop);
+    *wake = monotonicNs();
+    return false;
+  }
+  for (;;) {
+    const int64_t now = monotonicNs();
+    if (now >= deadline || *stop) {
+      *wake = now;
+      return false;
+    }
+    pollfd p{bus_.fileno(), POLLIN, 0};
+    const timespec ts = toTimespec(deadline - now);
+    if (ppoll(&p, 1, &ts, nullptr) <= 0 || !(p.revents & POLLIN)) continue;  // timeout, EINTR
+    const int64_t woke = monotonicNs();
+    bool hit_limit = false;
+    if (bus_.drain(kMaxMessagesPerTick, &hit_limit) < 0) counters_.add(DaemonCounter::kLcmErrors);
+    if (hit_limit) counters_.add(DaemonCounter::kLoopDrainLimit);
+    if (arrivals_ > 0) {
+      *wake = woke;
+      *drained = monotonicNs();
+      return true;
     }
   }
 }
@@ -125,13 +170,13 @@ void ControlLoop::onMocapArrival(const lcm_recv_buf_t* rbuf, const char*, void* 
 
 // The receipts of this tick's mocap datagrams to the lock, on the monotonic
 // scale of the deadlines: converted by the realtime and monotonic clocks read
-// together at this wake-up, so a slewed or stepped realtime clock moves them
-// by no more than it moved since the wake-up (µs), never by what it drifted
-// since the start. Every datagram counts, also one the Controller rejects: the
+// together right after the tick, so a slewed or stepped realtime clock moves
+// them by no more than it moved since the receipt (µs), never by what it
+// drifted since the start. Every datagram counts, also one the Controller rejects: the
 // lock follows when frames arrive, not what they say.
-void ControlLoop::lockPhase(int64_t wake_ns, int64_t wake_realtime_us, int64_t deadline_ns) {
+void ControlLoop::lockPhase(int64_t now_ns, int64_t now_realtime_us, int64_t deadline_ns) {
   for (size_t i = 0; i < arrivals_; ++i) {
-    phase_lock_.onArrival(wake_ns + (arrivals_us_[i] - wake_realtime_us) * 1000, deadline_ns);
+    phase_lock_.onArrival(now_ns + (arrivals_us_[i] - now_realtime_us) * 1000, deadline_ns);
   }
   arrivals_ = 0;
   counters_.set(DaemonCounter::kLoopPhaseLocked, phase_lock_.locked() ? 1 : 0);

@@ -80,8 +80,10 @@ class ControlLoop {
   static constexpr size_t kMaxArrivals = 16;  // mocap receipts kept per tick for the phase lock
 
   void runWall(const volatile std::sig_atomic_t* stop);
+  // true: an early tick (a mocap frame before the deadline, locked only).
+  bool waitForTick(int64_t deadline, const volatile std::sig_atomic_t* stop, int64_t* wake, int64_t* drained);
   static void onMocapArrival(const lcm_recv_buf_t* rbuf, const char* channel, void* self);
-  void lockPhase(int64_t wake_ns, int64_t wake_realtime_us, int64_t deadline_ns);
+  void lockPhase(int64_t now_ns, int64_t now_realtime_us, int64_t deadline_ns);
   void runSim(const volatile std::sig_atomic_t* stop, const sigset_t& wait_mask);
   void onClock(const InputChannels::ClockHeader& clock);
   // Hands the link's frames to the inputs until a clock is pending or none is left.

@@ -50,6 +50,7 @@ const char* counterName(DaemonCounter c) {
     case DaemonCounter::kLoopPhaseLocked: return "loop.phase_locked";
     case DaemonCounter::kLoopPhaseLocks: return "loop.phase_locks";
     case DaemonCounter::kLoopPhaseUnlocks: return "loop.phase_unlocks";
+    case DaemonCounter::kLoopEarlyTicks: return "loop.early_ticks";
     case DaemonCounter::kLcmErrors: return "lcm.errors";
     case DaemonCounter::kSimLinkErrors: return "sim_link.errors";
     case DaemonCounter::kHeapAllocations: return "loop.heap_allocations";

@@ -61,6 +61,7 @@ enum class DaemonCounter : int {
   kLoopPhaseLocked,     // wall: 1 while the deadline grid is phase-locked to the mocap (phase_lock.hpp)
   kLoopPhaseLocks,      // wall: times it locked
   kLoopPhaseUnlocks,    // wall: times it fell back to the plain grid (mocap stopped or jittered)
+  kLoopEarlyTicks,      // wall, locked: ticks taken at a frame's receipt, before their deadline
   kLcmErrors,           // lcm_handle / lcm_publish failures
   kSimLinkErrors,       // sim --sim-link-fd: a frame dropped (too large, no channel, not ours), a send
                         // failure, the plant's end closed

@@ -177,8 +177,11 @@ class Results:
     commands: int = 0
     command_gaps: int = 0           # deadlines skipped, counted from the commands' utime steps
     latencies_ns: np.ndarray = field(default_factory=lambda: np.empty(0))
+    # Frames whose command left after its tick's deadline (a tick at the deadline):
     waits_ns: np.ndarray = field(default_factory=lambda: np.empty(0))      # publish → tick deadline
     tick_parts_ns: np.ndarray = field(default_factory=lambda: np.empty(0))  # tick deadline → command
+    # Frames whose command left before its tick's deadline (an early tick, at the frame's receipt):
+    early_ns: np.ndarray = field(default_factory=lambda: np.empty(0))
     command_intervals_ns: np.ndarray = field(default_factory=lambda: np.empty(0))  # consecutive seqs, on the wire
     counters: Dict[str, int] = field(default_factory=dict)  # the last status's counter table
     frames: int = 0
@@ -377,8 +380,13 @@ def run(build_dir: Path, seconds: float, progress: TextIO, rate_hz: float = RATE
     pairs = [(t, first_use[u]) for u, t in published.items() if u in first_use and first_use[u][0] >= t]
     r.frames_used = len(pairs)
     r.latencies_ns = np.array([tc - t for t, (tc, _) in pairs], dtype=np.int64)
-    r.waits_ns = np.array([tick * 1000 - t for t, (_, tick) in pairs], dtype=np.int64)
-    r.tick_parts_ns = np.array([tc - tick * 1000 for _, (tc, tick) in pairs], dtype=np.int64)
+    # A command on the wire before its tick's deadline came from an early tick
+    # (locked, taken at the frame's receipt: docs/TIME.md); the others waited
+    # for a deadline, and split there.
+    at_deadline = [(t, tc, tick) for t, (tc, tick) in pairs if tc >= tick * 1000]
+    r.early_ns = np.array([tc - t for t, (tc, tick) in pairs if tc < tick * 1000], dtype=np.int64)
+    r.waits_ns = np.array([tick * 1000 - t for t, _, tick in at_deadline], dtype=np.int64)
+    r.tick_parts_ns = np.array([tc - tick * 1000 for _, tc, tick in at_deadline], dtype=np.int64)
     return r
 
 
@@ -492,10 +500,14 @@ def render(r: Results, quick: bool, elapsed_s: float, plain: Optional[Results] =
         "SOFTARM_VALVE_CMD whose `mocap_utime` is that frame's utime, both on one observer socket: "
         "the wait for the daemon's next tick plus the tick itself. The plant publishes on its own "
         "grid, drifting against the daemon's; with 4 ticks per frame the daemon locks its grid's "
-        "phase to the frames' arrivals (a deadline 40 µs after each, docs/TIME.md), so the wait is "
-        "that margin; the tick's part is what the daemon adds (wake-up latency and compute). "
-        "Split on the daemon's tick time, which is the realtime clock at its start plus "
-        "monotonic time.")
+        "phase to the frames' arrivals (a deadline 40 µs after each, docs/TIME.md) and, locked, "
+        "ticks as soon as a frame is received (an early tick, in place of that period's deadline): "
+        "its latency is the daemon's reaction — LCM's receive thread, the loop's wake-up, the tick, "
+        "the send. The rows below it part the frames by whether their command left before the "
+        "deadline of its tick (the daemon's tick time: the realtime clock at its start plus "
+        "monotonic time) — an early tick that finished early — or after it: a tick at its deadline "
+        "(before the lock, at the start) or an early tick that ran past it. Without early ticks "
+        "(the plain grid) they split into the wait for the deadline and the tick.")
     if plain is not None:
         p = plain.status
         out += ["", f"### Plain grid: {plain.rate_hz:g} Hz against 250 Hz frames (no whole ratio)", "",
@@ -538,17 +550,24 @@ def _lock(r: Results) -> str:
         return "The daemon reports no phase lock (an older build)."
     state = "locked" if c["loop.phase_locked"] else "**not locked** (plain grid)"
     return (f"Phase lock at the end: {state}; locked {c.get('loop.phase_locks', 0)} time(s), "
-            f"fell back to the plain grid {c.get('loop.phase_unlocks', 0)} time(s).")
+            f"fell back to the plain grid {c.get('loop.phase_unlocks', 0)} time(s); "
+            f"{c.get('loop.early_ticks', 0):,} early ticks (at a frame's receipt).")
 
 
 def _latency_table(r: Results) -> List[str]:
     def row(name: str, v: np.ndarray) -> str:
         return (f"| {name} | {_us(_q(v, 0.5))} | {_us(_q(v, 0.99))} | {_us(_q(v, 0.999))} | "
                 f"{_us(_max(v))} |")
-    return ["| [µs] | p50 | p99 | p99.9 | max |", "|---|--:|--:|--:|--:|",
-            row("Latency", r.latencies_ns),
-            row("of which: waiting for the next tick (publish → tick deadline)", r.waits_ns),
-            row("of which: the tick (deadline → command on the wire)", r.tick_parts_ns), ""]
+    rows = ["| [µs] | p50 | p99 | p99.9 | max |", "|---|--:|--:|--:|--:|", row("Latency", r.latencies_ns)]
+    if r.early_ns.size:
+        # Early ticks: the deadline says nothing about when the tick started,
+        # so no split; by whether the command beat its tick's deadline.
+        return rows + [row(f"… command on the wire before its tick's deadline ({r.early_ns.size:,} frames)",
+                           r.early_ns),
+                       row(f"… command on the wire after it ({r.waits_ns.size:,} frames)",
+                           r.waits_ns + r.tick_parts_ns), ""]
+    return rows + [row("of which: waiting for the next tick (publish → tick deadline)", r.waits_ns),
+                   row("of which: the tick (deadline → command on the wire)", r.tick_parts_ns), ""]
 
 
 def _jitter_line(r: Results) -> str:
