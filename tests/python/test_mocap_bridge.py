@@ -359,7 +359,12 @@ def test_replay_drives_the_daemon_restamped(netns, tmp_path):
     assert len(frames) == 400, session.procs.describe()
     stamps = np.array([f.utime for f in frames])
     assert np.all(np.diff(stamps) > 0) and start_us < stamps[0] and stamps[-1] <= end_us
-    assert stamps[-1] - stamps[0] >= 399 * 4000
+    # Never faster: one schedule start T0 (after the bridge was started) with frame k at
+    # T0 + 4000 k µs or later. Not "stamps[-1] - stamps[0] >= 399 * 4000": on a loaded
+    # machine the first frame itself can go out late, and the absolute schedule then
+    # makes up that lateness on the later ones.
+    assert np.min(stamps - 4000 * np.arange(400)) >= start_us
+    assert abs(np.median(np.diff(stamps)) - 4000) <= 40, np.median(np.diff(stamps))
     missing = frames[100]
     assert [b.id for b in missing.bodies] == [1, 2, 3, 4, 5] and not missing.bodies[2].tracked
     assert all(b.tracked for f in frames[101:] for b in f.bodies)

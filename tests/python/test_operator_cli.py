@@ -173,8 +173,10 @@ def test_status_shows_state_estimates_counters_and_rates(arm, ready, client):
 
 
 def test_status_watch_refreshes_in_place_until_ctrl_c(arm, ready):
-    proc = subprocess.Popen([sys.executable, "-m", "softarm.cli", "status", "--watch", "--lcm-url", arm.url],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=REPO_ROOT)
+    # -X faulthandler: if it ever hangs after the Ctrl-C (seen once, with every core busy),
+    # SIGABRT makes it print every thread's stack, which the failure then shows.
+    proc = subprocess.Popen([sys.executable, "-X", "faulthandler", "-m", "softarm.cli", "status", "--watch",
+                             "--lcm-url", arm.url], stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=REPO_ROOT)
     out = b""
     end = time.monotonic() + 30.0
     try:
@@ -183,7 +185,13 @@ def test_status_watch_refreshes_in_place_until_ctrl_c(arm, ready):
                 out += os.read(proc.stdout.fileno(), 65536)
         assert out.count(b"\x1b[H\x1b[2J") >= 3, (out, proc.stderr.read() if proc.poll() is not None else "")
         proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=10.0) == 0
+        try:
+            code = proc.wait(timeout=10.0)
+        except subprocess.TimeoutExpired:
+            proc.send_signal(signal.SIGABRT)
+            _, err = proc.communicate(timeout=10.0)
+            raise AssertionError(f"no exit 10 s after SIGINT; its threads:\n{err.decode(errors='replace')}")
+        assert code == 0
     finally:
         if proc.poll() is None:
             proc.kill()

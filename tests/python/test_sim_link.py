@@ -16,16 +16,18 @@ import subprocess
 import time
 from collections import defaultdict
 from pathlib import Path
+from types import SimpleNamespace
 
 import lcm
 import pytest
 
-from softarm.harness import Harness
+from softarm.harness import Harness, write_task_schedule
 from softarm.lcmtypes import controller_status_t, valve_command_t
 
-from daemon_support import CONTROLLER_CONFIG, PLANT_CONFIG, N, controller_binary, plant_binary
+from daemon_support import (CONTROLLER_CONFIG, PLANT_CONFIG, N, STATUS, constant_curvature, controller_binary,
+                            plant_binary, preload_library)
 from harness_support import require_binaries, scenario_copy
-from lcm_netns import Processes, find_binary, netns  # noqa: F401 (fixture)
+from lcm_netns import Bus, Processes, find_binary, netns  # noqa: F401 (fixture)
 
 SIMULATION = ("SOFTARM_SIM_CLOCK", "SOFTARM_MOCAP", "SOFTARM_CONTACT", "SOFTARM_PLANT_STATE", "SOFTARM_VALVE_CMD")
 
@@ -91,16 +93,17 @@ def _wait_for(predicate, timeout: float, what: str, procs: Processes):
         time.sleep(0.05)
 
 
-def _start_linked(procs: Processes, tmp_path: Path, url: str):
+def _start_linked(procs: Processes, tmp_path: Path, url: str, daemon_env=None, plant_args=()):
     """softarm-controller and softarm-plant (--clock sim, no recorder) joined by a socket pair."""
     a, b = _pair()
     try:
         daemon = procs.start("daemon", [controller_binary(), "--config", CONTROLLER_CONFIG, "--clock", "sim",
-                                        "--lcm-url", url, f"--sim-link-fd={a.fileno()}"], pass_fds=[a.fileno()])
+                                        "--lcm-url", url, f"--sim-link-fd={a.fileno()}"], pass_fds=[a.fileno()],
+                             extra_env=daemon_env)
         _wait_for(lambda: "sim link to the plant" in procs.stderr("daemon"), 15, "the daemon did not start", procs)
         plant = procs.start("plant", [plant_binary(), "--config", PLANT_CONFIG, "--clock", "sim", "--lcm-url", url,
                                       "--expect-segments", str(N), "--log", tmp_path / "plant.lcmlog",
-                                      f"--sim-link-fd={b.fileno()}"], pass_fds=[b.fileno()])
+                                      f"--sim-link-fd={b.fileno()}", *plant_args], pass_fds=[b.fileno()])
     finally:
         a.close()
         b.close()
@@ -147,6 +150,35 @@ def test_a_plant_that_ends_leaves_the_daemon_up_and_idle(tmp_path, netns, procs)
     time.sleep(0.3)
     assert daemon.poll() is None, procs.describe()  # idle, not spinning on the closed link, not dead
     assert procs.stop("daemon") == 0, procs.describe()
+
+
+def test_the_linked_loop_does_not_allocate(tmp_path, netns, procs):  # noqa: F811
+    """The daemon's loop on the link (frames, clocks, the command's send) allocates
+    nothing; the tasks riding in clocks may (counted apart, in task.heap_allocations)."""
+    library = preload_library()
+    if library is None:
+        pytest.skip("libsoftarm_alloc_preload.so is not built")
+    tasks = [SimpleNamespace(at=0.1, message=constant_curvature([-0.1] * N, True)),
+             SimpleNamespace(at=2.0, message=constant_curvature([-0.15] * N, True))]
+    schedule = write_task_schedule(tmp_path / "tasks.lcmlog", tasks)
+    bus = Bus(netns)
+    try:
+        statuses = bus.collect(STATUS, controller_status_t)
+        _, plant = _start_linked(procs, tmp_path, netns, daemon_env={"LD_PRELOAD": library},
+                                 plant_args=["--tasks", schedule, "--duration", "3.5"])
+        assert bus.wait_until(lambda: plant.poll() is not None, 120), procs.describe()
+        bus.handle(0.5)
+    finally:
+        bus.close()
+    assert plant.returncode == 0, procs.describe()
+    # Warm (0.6 s: tracking, every channel seen, statuses going) to the end.
+    warm = next(s for s in statuses if s.utime >= 600_000)
+    end = statuses[-1]
+    k0, k1 = counters(warm), counters(end)
+    assert end.tick - warm.tick > 2500, (warm.tick, end.tick)
+    assert k0["loop.heap_allocations"] == k1["loop.heap_allocations"], (k0, k1)
+    assert k1["task.heap_allocations"] > k0["task.heap_allocations"], "the probe must see the second task's"
+    assert k1["task.accepted"] == k0["task.accepted"] + 1 and k1["sim_link.errors"] == 0, k1
 
 
 @pytest.mark.parametrize("argv, message", [
