@@ -366,18 +366,30 @@ def run(build_dir: Path, seconds: float, progress: TextIO, rate_hz: float = RATE
                          for (_, a), (_, b) in zip(by_seq, by_seq[1:]) if b.seq == a.seq + 1)
     r.command_intervals_ns = np.array([tb - ta for (ta, a), (tb, b) in zip(by_seq, by_seq[1:])
                                        if b.seq == a.seq + 1], dtype=np.int64)
+    published = [(t, mocap_frame_t.decode(p).utime) for t, p in observer.received["SOFTARM_MOCAP"]]
+    pair_frames(r, published, [(t, c.utime, c.mocap_utime) for t, c in commands])
+    return r
+
+
+def pair_frames(r: Results, published: List[Tuple[int, int]], commands: List[Tuple[int, int, int]]) -> None:
+    """Each mocap frame to the first valve command that used it, into r's latency figures.
+
+    published: (kernel receive time [ns, CLOCK_REALTIME], frame utime) per SOFTARM_MOCAP
+    datagram; commands: (kernel receive time [ns], tick utime [µs], mocap_utime) per
+    SOFTARM_VALVE_CMD, in receive order. A frame counts once (its first datagram); a
+    command seen before the frame was (clock trouble) does not pair.
+    """
     first_use: Dict[int, Tuple[int, int]] = {}  # frame utime -> (kernel time, tick utime) of the command
-    for t, c in commands:
-        if c.mocap_utime and c.mocap_utime not in first_use:
-            first_use[c.mocap_utime] = (t, c.utime)
-    published: Dict[int, int] = {}
-    for t, p in observer.received["SOFTARM_MOCAP"]:
-        frame = mocap_frame_t.decode(p)
-        published.setdefault(frame.utime, t)
-    r.frames = len(published)
+    for t, tick, frame in commands:
+        if frame and frame not in first_use:
+            first_use[frame] = (t, tick)
+    sent: Dict[int, int] = {}
+    for t, frame in published:
+        sent.setdefault(frame, t)
+    r.frames = len(sent)
     # Kernel timestamps are CLOCK_REALTIME; the daemon's tick utime is the
     # realtime at its start plus monotonic time, so the two compare to ~µs.
-    pairs = [(t, first_use[u]) for u, t in published.items() if u in first_use and first_use[u][0] >= t]
+    pairs = [(t, first_use[u]) for u, t in sent.items() if u in first_use and first_use[u][0] >= t]
     r.frames_used = len(pairs)
     r.latencies_ns = np.array([tc - t for t, (tc, _) in pairs], dtype=np.int64)
     # A command on the wire before its tick's deadline came from an early tick
@@ -387,7 +399,6 @@ def run(build_dir: Path, seconds: float, progress: TextIO, rate_hz: float = RATE
     r.early_ns = np.array([tc - t for t, (tc, tick) in pairs if tc < tick * 1000], dtype=np.int64)
     r.waits_ns = np.array([tick * 1000 - t for t, _, tick in at_deadline], dtype=np.int64)
     r.tick_parts_ns = np.array([tc - tick * 1000 for _, tc, tick in at_deadline], dtype=np.int64)
-    return r
 
 
 # ---- rendering ------------------------------------------------------------------------------
@@ -495,6 +506,7 @@ def render(r: Results, quick: bool, elapsed_s: float, plain: Optional[Results] =
             f"{r.frames:,} frames published (250 Hz), {r.frames_used:,} used by a command (the rest "
             "were dropped or occluded by the plant's emulation, and so rejected).", ""]
     out += _latency_table(r)
+    out += [_target_line(r, ticks), ""]
     out.append(
         "Between the kernel's receive timestamps of the SOFTARM_MOCAP datagram and of the first "
         "SOFTARM_VALVE_CMD whose `mocap_utime` is that frame's utime, both on one observer socket: "
@@ -568,6 +580,19 @@ def _latency_table(r: Results) -> List[str]:
                            r.waits_ns + r.tick_parts_ns), ""]
     return rows + [row("of which: waiting for the next tick (publish → tick deadline)", r.waits_ns),
                    row("of which: the tick (deadline → command on the wire)", r.tick_parts_ns), ""]
+
+
+# Issue 15, deliverable 1: with a whole number of ticks per frame.
+TARGET_P50_US, TARGET_P99_US, TARGET_MISSED = 100.0, 250.0, 0.001
+
+
+def _target_line(r: Results, ticks: int) -> str:
+    p50, p99 = _q(r.latencies_ns, 0.5), _q(r.latencies_ns, 0.99)
+    missed = r.status.overruns / ticks if ticks else float("nan")
+    met = p50 <= TARGET_P50_US and p99 <= TARGET_P99_US and missed <= TARGET_MISSED
+    return (f"Target (issue 15; a whole number of ticks per frame): latency p50 ≤ {TARGET_P50_US:g} µs and "
+            f"p99 ≤ {TARGET_P99_US:g} µs, deadlines missed ≤ {100 * TARGET_MISSED:g} % of the ticks: "
+            f"p50 {_us(p50)}, p99 {_us(p99)} µs, {100 * missed:.3f} % — **{'met' if met else 'not met'}**.")
 
 
 def _jitter_line(r: Results) -> str:
