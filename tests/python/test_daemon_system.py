@@ -162,6 +162,10 @@ def test_wall_clock_plant_killed_then_restarted(session):
     assert list(fault.pressures) == [P_BIAS] * (2 * N)
     status = session.wait_status(lambda s: s.state == S.STATE_FAULT, 2.0, "FAULT in status")
     assert status.fault_reason == "stale mocap"
+    # The mocap stopped: the phase lock, if it had locked, let go (25 ms without a
+    # frame) and the loop is back on the plain grid, no early ticks.
+    k = counters(session.wait_status(lambda s: s.utime >= status.utime + 100_000, 2.0, "a later status"))
+    assert k["loop.phase_locked"] == 0 and k["loop.phase_locks"] == k["loop.phase_unlocks"], k
 
     # A new plant: fresh mocap, automatic recovery to IDLE.
     session.procs.stop("plant")
