@@ -120,8 +120,9 @@ if(SOFTARM_BUILD_APPS)
   add_executable(softarm-plant ${CMAKE_CURRENT_SOURCE_DIR}/cpp/apps/softarm_plant_main.cpp
     ${SOFTARM_PLANT_APP_SOURCES})
   target_include_directories(softarm-plant PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cpp/apps)
+  find_package(Threads REQUIRED)  # the plant's bus publisher thread (cpp/apps/plant/bus_publisher.hpp)
   target_link_libraries(softarm-plant PRIVATE softarm_loop softarm_plant softarm_core softarm_lcmtypes
-    softarm_sim_link CLI11::CLI11)
+    softarm_sim_link CLI11::CLI11 Threads::Threads)
   add_dependencies(softarm-plant softarm_lcmtypes_gen)
   add_subdirectory(cpp/apps/common)
   add_subdirectory(cpp/apps/controller)

@@ -28,6 +28,12 @@ MessageSink::MessageSink(const std::string& prefix, lcm::LCM* lcm, const std::st
 }
 
 MessageSink::~MessageSink() {
+  // A run that ended on an error still puts on the bus what it held (the
+  // plant's own log has it already); a failing bus cannot make it worse.
+  try {
+    attachLink(nullptr);
+  } catch (const std::exception&) {
+  }
   if (csv_ != nullptr) std::fclose(csv_);
 }
 
@@ -47,19 +53,34 @@ void MessageSink::deliver(Channel c, const uint8_t* data, int size, int64_t log_
     if (for_controller && linkGood() && !link_->send(name, data, static_cast<size_t>(size))) {
       link_error_ = link_->errorText();
     }
-    if (held_count_ == held_.size()) held_.emplace_back();
-    Held& h = held_[held_count_++];
-    h.channel = c;
-    h.bytes.assign(data, data + size);
+    BusPublisher::Message& m = held_.next();
+    m.channel = &name;
+    m.bytes.assign(data, data + size);
   }
   if (log_ && log) log_->write(name, log_utime, data, size);
 }
 
 void MessageSink::flushBus() {
-  for (size_t i = 0; i < held_count_; ++i) {
-    publish(channel(held_[i].channel), held_[i].bytes.data(), static_cast<int>(held_[i].bytes.size()));
+  if (publisher_) {
+    publisher_->post(held_);
+    return;
   }
-  held_count_ = 0;
+  for (size_t i = 0; i < held_.count; ++i) {
+    const BusPublisher::Message& m = held_.messages[i];
+    publish(*m.channel, m.bytes.data(), static_cast<int>(m.bytes.size()));
+  }
+  held_.count = 0;
+}
+
+void MessageSink::attachLink(apps::SimLink* link) {
+  if (link != nullptr) {
+    if (!publisher_ && lcm_ != nullptr) publisher_ = std::make_unique<BusPublisher>(*lcm_);
+  } else if (publisher_) {
+    flushBus();
+    publisher_->drain();
+    publisher_.reset();
+  }
+  link_ = link;
 }
 
 void MessageSink::csvRow(const plant::PlantTruth& t) {

@@ -5,8 +5,10 @@
 // With a sim link (softarm-plant --sim-link-fd, common/sim_link.hpp) the
 // messages the controller acts on (clock, mocap, contact) go to it over the
 // link at once, and every message's LCM publish waits for flushBus(), which
-// the sim loop calls once the tick's clock is out: the bus gets the same
-// messages in the same order while the controller is already ticking.
+// the sim loop calls once the tick's clock is out: it hands the tick's
+// messages to a BusPublisher thread (bus_publisher.hpp), so the bus gets the
+// same messages in the same order while the controller ticks and the plant
+// integrates.
 #pragma once
 
 #include <cstdint>
@@ -16,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "bus_publisher.hpp"
 #include "common/sim_link.hpp"
 #include "event_log.hpp"
 #include "message_out.hpp"
@@ -35,10 +38,13 @@ class MessageSink : public MessageOut {
   void csvRow(const plant::PlantTruth& truth) override;
   void flush();
 
-  // Sends the controller's channels over `link` from now on (not owned; null: none).
-  void attachLink(apps::SimLink* link) { link_ = link; }
-  // Publishes on LCM what the link mode held back. Throws std::runtime_error
-  // if LCM refuses a message.
+  // Sends the controller's channels over `link` from now on (not owned), the
+  // bus's share through the publisher thread. Null: no link any more — what
+  // is held or queued is published first (returns once it is out), and later
+  // messages are published at once again.
+  void attachLink(apps::SimLink* link);
+  // Hands what the link mode held back to the bus. Throws std::runtime_error
+  // if LCM refused a message.
   void flushBus();
   // False once a send on the link failed (the controller closed its end):
   // linkError() says why.
@@ -54,12 +60,8 @@ class MessageSink : public MessageOut {
   lcm::LCM* lcm_;
   apps::SimLink* link_ = nullptr;
   std::string link_error_;
-  struct Held {
-    Channel channel;
-    std::vector<uint8_t> bytes;
-  };
-  std::vector<Held> held_;  // link mode: this tick's messages for the bus, in order
-  size_t held_count_ = 0;   // slots of held_ in use (kept: their buffers are reused)
+  BusPublisher::Batch held_;  // link mode: this tick's messages for the bus, in order
+  std::unique_ptr<BusPublisher> publisher_;
   std::unique_ptr<EventLogWriter> log_;
   std::FILE* csv_ = nullptr;
 };

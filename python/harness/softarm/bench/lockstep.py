@@ -14,7 +14,7 @@ namespace — and is measured three ways:
   config and seed, writing the same log — the ceiling a lockstep of real
   processes approaches, and the ratio to it;
 - where the wall time of a tick goes: each process's CPU (main thread and
-  LCM's receive thread apart), time runnable but waiting for a CPU, and
+  the others — LCM's receive thread, the plant's bus publisher — apart), time runnable but waiting for a CPU, and
   context switches, per tick (softarm.bench.process_load), with the datagrams
   per tick on the bus (from the recorder's log) — every member of the
   multicast group receives every datagram;
@@ -255,7 +255,9 @@ def render(figures: List[RunFigures], elapsed: float, load_before, load_after, c
                       "so the figures are pessimistic."]
     f = figures[0]
     lines += ["", f"### Where a tick's wall time goes ({f.scenario}/{f.run})", "",
-              "From /proc schedstat and status, sampled every 20 ms while the plant ran. Datagrams per tick "
+              "From /proc schedstat and status, sampled every 20 ms while the plant ran; a process's other "
+              "threads are LCM's receive thread, and with the sim links the plant's is its bus publisher "
+              "(cpp/apps/plant/bus_publisher.hpp). Datagrams per tick "
               "on the bus (each one received by every member of the group; with the sim links only the "
               "recorder is one): " + _datagrams(f), ""]
     lines += _breakdown(f)
