@@ -155,11 +155,13 @@ if(SOFTARM_BUILD_TESTS)
     # The daemon's wall-loop phase lock is a pure unit of the app, tested alone
     # (its timing histogram is in softarm_loop, linked below).
     list(APPEND SOFTARM_CPP_TESTS ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/modbus_test_server.cpp
-      ${CMAKE_CURRENT_SOURCE_DIR}/cpp/apps/controller/phase_lock.cpp)
+      ${CMAKE_CURRENT_SOURCE_DIR}/cpp/apps/controller/phase_lock.cpp
+      ${CMAKE_CURRENT_SOURCE_DIR}/cpp/apps/plant/bus_publisher.cpp)
   else()
     list(REMOVE_ITEM SOFTARM_CPP_TESTS ${SOFTARM_VALVES_TESTS}
       ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/phase_lock_test.cpp
-      ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/sim_link_test.cpp)
+      ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/sim_link_test.cpp
+      ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/bus_publisher_test.cpp)
   endif()
   add_executable(softarm_tests ${SOFTARM_CPP_TESTS} ${CMAKE_CURRENT_SOURCE_DIR}/tests/cpp/alloc_counter.cpp)
   # cpp/src too: the plant's private units (e.g. its CVODE linear solver) have
