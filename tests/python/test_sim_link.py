@@ -11,6 +11,7 @@ hang; a descriptor that is not such a socket is refused at start-up.
 from __future__ import annotations
 
 import os
+import re
 import socket
 import subprocess
 import time
@@ -21,7 +22,7 @@ from types import SimpleNamespace
 import lcm
 import pytest
 
-from softarm.harness import Harness, write_task_schedule
+from softarm.harness import Harness, lockstep_loop, write_task_schedule
 from softarm.lcmtypes import controller_status_t, valve_command_t
 
 from daemon_support import (CONTROLLER_CONFIG, PLANT_CONFIG, N, STATUS, constant_curvature, controller_binary,
@@ -55,10 +56,14 @@ def test_the_lockstep_over_the_links_is_the_lockstep_over_lcm(tmp_path):
     path = scenario_copy(tmp_path, "identification_pulses", edit, "sim")
     results = {}
     for links in (True, False):
-        harness = Harness(tmp_path / f"links-{links}", progress=lambda line: None, plots=False, sim_links=links)
+        lines = []
+        harness = Harness(tmp_path / f"links-{links}", progress=lines.append, plots=False, sim_links=links)
         (name, run), = harness.run(path, directory=tmp_path / f"links-{links}").runs.items()
         stderr = (run.log.parent / "softarm-controller.stderr").read_text()
         assert ("sim link to the plant" in stderr) == links, stderr
+        # The run's last line says how fast the lockstep itself went (the plant's own timing).
+        done = [line for line in lines if "] done:" in line]
+        assert len(done) == 1 and re.search(r"the lockstep 1\.5 s in [0-9.]+ s: [0-9.]+x real time", done[0]), lines
         results[links] = run
     linked, plain = results[True], results[False]
     plant_linked = by_channel(linked.log.with_name(linked.log.name.replace(".lcmlog", ".plant.lcmlog")))
@@ -79,6 +84,14 @@ def test_the_lockstep_over_the_links_is_the_lockstep_over_lcm(tmp_path):
     assert counters(last)["sim_link.errors"] == 0
     assert counters(last)["sim_clock.accepted"] == len(plant_linked["SOFTARM_SIM_CLOCK"])
     assert linked.metrics["pressure_tasks_applied"] == linked.metrics["pressure_tasks"] > 0
+
+
+def test_the_plants_loop_report_is_read_back():
+    stderr = ("softarm-plant: something first\n"
+              "softarm-plant: sim clock stopped at 12.200000 s after 12200 ticks in 0.903 s wall "
+              "(0 stray commands ignored, 0 non-finite)\n")
+    assert lockstep_loop(stderr) == (12.2, 12200, 0.903)
+    assert lockstep_loop("softarm-plant: no such line\n") is None
 
 
 def _pair():

@@ -38,6 +38,7 @@ comparison table into the scenario's directory (runs/<timestamp>-<name>/).
 from __future__ import annotations
 
 import os
+import re
 import select
 import shutil
 import socket
@@ -541,7 +542,10 @@ class Harness:
                                f"on SIGTERM:\n{controller.stderr_tail(12)}")
         if sim and rc_recorder != 0:
             raise failed("the recorder failed", recorder)
-        say(f"done: {scenario.duration:g} s simulated in {wall:.1f} s wall")
+        loop = lockstep_loop(plant.stderr()) if sim else None
+        speed = (f"; the lockstep {loop[0]:g} s in {loop[2]:.2f} s: {loop[0] / loop[2]:.1f}x real time"
+                 if loop and loop[2] > 0 else "")
+        say(f"done: {scenario.duration:g} s simulated in {wall:.1f} s wall{speed}")
         return scenario.duration if sim else sim_end
 
 
@@ -639,6 +643,18 @@ def _post(sender, task, p: PreparedRun):
         return sender.post(task.message, task_id=task.message.id)
     except NoDaemon as e:
         raise HarnessError(f"{p.scenario.name}/{p.run.name}: task {task.key}: {e}") from None
+
+
+_LOCKSTEP_LINE = re.compile(r"sim clock stopped at ([0-9.]+) s after (\d+) ticks in ([0-9.]+) s wall")
+
+
+def lockstep_loop(plant_stderr: str) -> Optional[tuple]:
+    """(simulated s, ticks, wall s) of softarm-plant's sim-clock loop — its own
+    timing, start-up and the evaluation not in it — from its last report, or None."""
+    m = None
+    for m in _LOCKSTEP_LINE.finditer(plant_stderr):
+        pass
+    return (float(m.group(1)), int(m.group(2)), float(m.group(3))) if m else None
 
 
 def write_task_schedule(path: Path, tasks: Sequence[Any]) -> Path:

@@ -27,7 +27,6 @@ from __future__ import annotations
 import argparse
 import datetime as dt
 import os
-import re
 import statistics
 import subprocess
 import sys
@@ -76,17 +75,14 @@ class RunFigures:
         return self.sim_s / self.offline_wall_s
 
 
-_LOOP_LINE = re.compile(r"sim clock stopped at ([0-9.]+) s after (\d+) ticks in ([0-9.]+) s wall")
-
-
 def plant_loop(stderr: str) -> tuple:
     """(simulated s, ticks, wall s) of the plant's sim-clock loop, from its last line."""
-    m = None
-    for m in _LOOP_LINE.finditer(stderr):
-        pass
-    if m is None:
+    from softarm.harness import lockstep_loop
+
+    loop = lockstep_loop(stderr)
+    if loop is None:
         raise BenchError("softarm-plant did not report its sim-clock loop (an old build? rebuild the apps)")
-    return float(m.group(1)), int(m.group(2)), float(m.group(3))
+    return loop
 
 
 def _events(path: Path):
