@@ -90,9 +90,7 @@ void ControlLoop::runWall(const volatile std::sig_atomic_t* stop) {
       counters_.add(DaemonCounter::kLoopEarlyTicks);
     } else {
       timing_.add(TimingStats::kWakeLatency, wake - deadline, wake);
-      bool hit_limit = false;
-      if (bus_.drain(kMaxMessagesPerTick, &hit_limit) < 0) counters_.add(DaemonCounter::kLcmErrors);
-      if (hit_limit) counters_.add(DaemonCounter::kLoopDrainLimit);
+      drainBus();
       drained = monotonicNs();
     }
     timing_.addPart(TimingStats::kDrain, drained - wake);
@@ -148,15 +146,19 @@ bool ControlLoop::waitForTick(int64_t deadline, const volatile std::sig_atomic_t
     const timespec ts = toTimespec(deadline - now);
     if (ppoll(&p, 1, &ts, nullptr) <= 0 || !(p.revents & POLLIN)) continue;  // timeout, EINTR
     const int64_t woke = monotonicNs();
-    bool hit_limit = false;
-    if (bus_.drain(kMaxMessagesPerTick, &hit_limit) < 0) counters_.add(DaemonCounter::kLcmErrors);
-    if (hit_limit) counters_.add(DaemonCounter::kLoopDrainLimit);
+    drainBus();
     if (arrivals_ > 0) {
       *wake = woke;
       *drained = monotonicNs();
       return true;
     }
   }
+}
+
+void ControlLoop::drainBus() {
+  bool hit_limit = false;
+  if (bus_.drain(kMaxMessagesPerTick, &hit_limit) < 0) counters_.add(DaemonCounter::kLcmErrors);
+  if (hit_limit) counters_.add(DaemonCounter::kLoopDrainLimit);
 }
 
 void ControlLoop::onMocapArrival(const lcm_recv_buf_t* rbuf, const char*, void* self) {

@@ -82,6 +82,8 @@ class ControlLoop {
   void runWall(const volatile std::sig_atomic_t* stop);
   // true: an early tick (a mocap frame before the deadline, locked only).
   bool waitForTick(int64_t deadline, const volatile std::sig_atomic_t* stop, int64_t* wake, int64_t* drained);
+  // Handles what LCM has queued (up to kMaxMessagesPerTick), counting errors and the limit.
+  void drainBus();
   static void onMocapArrival(const lcm_recv_buf_t* rbuf, const char* channel, void* self);
   void lockPhase(int64_t now_ns, int64_t now_realtime_us, int64_t deadline_ns);
   void runSim(const volatile std::sig_atomic_t* stop, const sigset_t& wait_mask);

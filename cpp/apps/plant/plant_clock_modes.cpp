@@ -28,28 +28,6 @@ using apps::realtimeUs;
 
 enum class Wait { kHandled, kIdle, kFailed };
 
-// Waits up to timeout_ns for LCM traffic (SIGINT/SIGTERM unblocked meanwhile,
-// so a signal ends the wait) and handles one message if there is one.
-Wait waitAndHandle(lcm::LCM& lcm, int64_t timeout_ns, const sigset_t& mask) {
-  pollfd fd{lcm.getFileno(), POLLIN, 0};
-  if (timeout_ns < 0) timeout_ns = 0;
-  const timespec ts{static_cast<time_t>(timeout_ns / 1000000000),
-                    static_cast<long>(timeout_ns % 1000000000)};
-  const int ready = ppoll(&fd, 1, &ts, &mask);
-  if (ready < 0) return errno == EINTR ? Wait::kIdle : Wait::kFailed;
-  if (ready == 0 || !(fd.revents & POLLIN)) return Wait::kIdle;
-  return lcm.handle() == 0 ? Wait::kHandled : Wait::kFailed;
-}
-
-// Handles every message already received; false on an LCM failure.
-bool drainPending(lcm::LCM& lcm, const sigset_t& mask) {
-  for (;;) {
-    const Wait w = waitAndHandle(lcm, 0, mask);
-    if (w == Wait::kFailed) return false;
-    if (w == Wait::kIdle) return true;
-  }
-}
-
 // Receives the valve terminal's outlet pressures (plant.valves.input:
 // terminal) and keeps the newest acceptable one; each malformed message
 // (a valve the tubing needs is missing, a non-finite pressure: the library's
@@ -205,12 +183,14 @@ class LinkReader {
   long other_ = 0;
 };
 
-// sim: waits up to timeout_ns for the links and LCM (if `lcm`: only when
-// something is subscribed there; asking LCM for its descriptor starts its
-// receive thread) and handles what arrived: each link's whole queue, one LCM
+// Waits up to timeout_ns (SIGINT/SIGTERM unblocked meanwhile, so a signal
+// ends the wait) for the links (sim with --sim-link-fd / --recorder-link-fd;
+// a null one is skipped) and LCM (if `lcm`: in sim only when something is
+// subscribed there, since asking LCM for its descriptor starts its receive
+// thread), and handles what arrived: each link's whole queue, one LCM
 // message. *closed: the reader whose peer closed its end, if one did.
-Wait waitSim(lcm::LCM* lcm, LinkReader* const* links, int num_links, int64_t timeout_ns, const sigset_t& mask,
-             const LinkReader** closed) {
+Wait waitAndHandle(lcm::LCM* lcm, int64_t timeout_ns, const sigset_t& mask, LinkReader* const* links = nullptr,
+                   int num_links = 0, const LinkReader** closed = nullptr) {
   pollfd fds[3];
   nfds_t count = 0;
   for (int i = 0; i < num_links; ++i) fds[count++] = pollfd{links[i] != nullptr ? links[i]->fileno() : -1, POLLIN, 0};
@@ -232,6 +212,15 @@ Wait waitSim(lcm::LCM* lcm, LinkReader* const* links, int num_links, int64_t tim
     result = Wait::kHandled;
   }
   return result;
+}
+
+// Handles every LCM message already received; false on an LCM failure.
+bool drainPending(lcm::LCM& lcm, const sigset_t& mask) {
+  for (;;) {
+    const Wait w = waitAndHandle(&lcm, 0, mask);
+    if (w == Wait::kFailed) return false;
+    if (w == Wait::kIdle) return true;
+  }
 }
 
 // Waits (bounded by `timeout` wall seconds) until answered(), re-sending the
@@ -258,7 +247,7 @@ WaitResult awaitAnswer(lcm::LCM* lcm, LinkReader* const* links, int num_links, M
       continue;
     }
     const int64_t wake = std::min(deadline, next_resend);
-    if (waitSim(lcm, links, num_links, wake - now, options.wait_mask, closed) == Wait::kFailed) {
+    if (waitAndHandle(lcm, wake - now, options.wait_mask, links, num_links, closed) == Wait::kFailed) {
       std::fprintf(stderr, "softarm-plant: LCM receive failed on %s\n", options.lcm_url.c_str());
       return WaitResult::kFailed;
     }
@@ -406,7 +395,7 @@ int runWallClock(plant::Plant& plant, lcm::LCM& lcm, MessageSink& out, const Clo
     int64_t now = monotonicNs();
     if (now > deadline + period) ++late_periods;  // behind the wall clock: no wait, catch up
     while (now < deadline && !g_stop) {
-      if (waitAndHandle(lcm, deadline - now, options.wait_mask) == Wait::kFailed) {
+      if (waitAndHandle(&lcm, deadline - now, options.wait_mask) == Wait::kFailed) {
         std::fprintf(stderr, "softarm-plant: LCM receive failed on %s\n", options.lcm_url.c_str());
         return 3;
       }

@@ -49,11 +49,13 @@ py::array_t<double> doubles(size_t count, size_t width) {
   return py::array_t<double>(std::vector<py::ssize_t>{static_cast<py::ssize_t>(count), static_cast<py::ssize_t>(width)});
 }
 
-// Every state must have the first one's sizes: a run has one arm.
-void requireWidth(int32_t got, int32_t expected, const char* field, size_t index) {
+// A count field of message `what`[index] must be `expected`: a run has one arm.
+// whose: where the expected count comes from, for the message.
+void requireWidth(const char* what, size_t index, const char* field, int32_t got, int32_t expected,
+                  const char* whose) {
   if (got != expected) {
-    throw py::value_error("plant_state[" + std::to_string(index) + "]." + field + ": " + std::to_string(got) +
-                          ", the first state has " + std::to_string(expected));
+    throw py::value_error(std::string(what) + "[" + std::to_string(index) + "]." + field + ": " +
+                          std::to_string(got) + whose + std::to_string(expected));
   }
 }
 
@@ -78,8 +80,8 @@ py::dict plantStates(const py::list& payloads) {
   auto pen = penetration.mutable_unchecked<1>();
   for (size_t k = 0; k < count; ++k) {
     if (k > 0) decodeAt(m, payloads, k, "plant_state");
-    requireWidth(m.num_segments, n, "num_segments", k);
-    requireWidth(m.num_chambers, chambers, "num_chambers", k);
+    requireWidth("plant_state", k, "num_segments", m.num_segments, n, ", the first state has ");
+    requireWidth("plant_state", k, "num_chambers", m.num_chambers, chambers, ", the first state has ");
     const auto i = static_cast<py::ssize_t>(k);
     u(i) = m.utime;
     s(i) = m.seq;
@@ -122,10 +124,7 @@ py::dict valveCommands(const py::list& payloads, int32_t chambers) {
   auto pa = pressures.mutable_unchecked<2>();
   for (size_t k = 0; k < count; ++k) {
     decodeAt(m, payloads, k, "valve_command");
-    if (m.num_chambers != chambers) {
-      throw py::value_error("valve_command[" + std::to_string(k) + "].num_chambers: " +
-                            std::to_string(m.num_chambers) + ", expected " + std::to_string(chambers));
-    }
+    requireWidth("valve_command", k, "num_chambers", m.num_chambers, chambers, ", expected ");
     const auto i = static_cast<py::ssize_t>(k);
     u(i) = m.utime;
     s(i) = m.seq;

@@ -197,8 +197,7 @@ def _breakdown(f: RunFigures) -> List[str]:
     lines = ["| process | thread | CPU µs/tick | waiting for a CPU µs/tick | voluntary switches/tick | "
              "preempted/tick |", "|---|---|--:|--:|--:|--:|"]
     total_cpu = 0.0
-    # The ticks of the sampled window (the plant's loop ran at a steady pace).
-    ticks = max(1, round(f.ticks * f.sampled_s / f.loop_wall_s))
+    ticks = _sampled_ticks(f)
     for p in sorted(f.processes, key=lambda p: _ORDER.index(p.name) if p.name in _ORDER else 99):
         for label, t in (("main", p.main), (f"other ({p.threads - 1})", p.others)):
             if label.startswith("other") and p.threads <= 1:
@@ -213,8 +212,13 @@ def _breakdown(f: RunFigures) -> List[str]:
     return lines
 
 
+def _sampled_ticks(f: RunFigures) -> int:
+    """The ticks of the sampled window (the plant's loop ran at a steady pace)."""
+    return max(1, round(f.ticks * f.sampled_s / f.loop_wall_s))
+
+
 def _wall_cpu_per_tick(f: RunFigures) -> tuple:
-    ticks = max(1, round(f.ticks * f.sampled_s / f.loop_wall_s))
+    ticks = _sampled_ticks(f)
     cpu = sum(per_tick(t, ticks)[0] for p in f.processes for t in (p.main, p.others) if t is not None)
     return f.loop_wall_s / max(f.ticks, 1) * 1e6, cpu
 
