@@ -173,8 +173,9 @@ def test_status_shows_state_estimates_counters_and_rates(arm, ready, client):
 
 
 def test_status_watch_refreshes_in_place_until_ctrl_c(arm, ready):
-    # -X faulthandler: if it ever hangs after the Ctrl-C (seen once, with every core busy),
-    # SIGABRT makes it print every thread's stack, which the failure then shows.
+    # -X faulthandler: if it ever hangs after the Ctrl-C (it did, with every core busy, before
+    # the watch took its stop signals through the wakeup fd: softarm/client/cli.py), SIGABRT
+    # makes it print every thread's stack, which the failure then shows.
     proc = subprocess.Popen([sys.executable, "-X", "faulthandler", "-m", "softarm.cli", "status", "--watch",
                              "--lcm-url", arm.url], stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=REPO_ROOT)
     out = b""

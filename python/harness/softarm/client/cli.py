@@ -20,6 +20,9 @@ until Ctrl-C (exit 0).
 from __future__ import annotations
 
 import argparse
+import os
+import select
+import signal
 import sys
 import time
 from pathlib import Path
@@ -156,17 +159,42 @@ def _task(args: argparse.Namespace) -> int:
 
 
 def _status(args: argparse.Namespace) -> int:
+    if args.watch:
+        return _watch(args)
+    from softarm.client.client import Client
+    from softarm.client.format import format_status
+
+    with Client(args.lcm_url, timeout=args.timeout) as client:
+        client.status()
+        time.sleep(min(0.5, args.timeout))  # a few statuses more: rates need two
+        print(format_status(client.latest, args.lcm_url))
+        return 0
+
+
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+def _watch(args: argparse.Namespace) -> int:
+    """Refreshes until Ctrl-C (or SIGTERM): exit 0.
+
+    The stop signals end the pause between refreshes through signal's wakeup fd
+    (the C-level handler writes to it in whatever thread the kernel picked), not
+    as a KeyboardInterrupt: with the client's LCM thread running Python code,
+    CPython 3.11 can lose the interrupt (that thread clears the interpreter's
+    "check now" flag, which only the main thread may act on), and the watch
+    slept on through Ctrl-C (test_operator_cli, three times with every core
+    busy; a thread dump showed the main thread in its sleep).
+    """
     from softarm.client.client import Client
     from softarm.client.errors import Timeout
     from softarm.client.format import format_status
 
     with Client(args.lcm_url, timeout=args.timeout) as client:
-        status = client.status()
-        if not args.watch:
-            time.sleep(min(0.5, args.timeout))  # a few statuses more: rates need two
-            status = client.latest
-            print(format_status(status, args.lcm_url))
-            return 0
+        status = client.status()  # a Ctrl-C while none has come: interrupted, 130, as for a task
+        wake_r, wake_w = os.pipe()
+        os.set_blocking(wake_w, False)
+        previous_fd = signal.set_wakeup_fd(wake_w, warn_on_full_buffer=False)
+        previous = {s: signal.signal(s, lambda *_: None) for s in _STOP_SIGNALS}  # the fd says it
         try:
             while True:
                 text = format_status(status, args.lcm_url)
@@ -175,11 +203,16 @@ def _status(args: argparse.Namespace) -> int:
                     text += f"\n\nno status for {age:.1f} s (the daemon stopped?)"
                 sys.stdout.write(_CLEAR + text + "\n\n(Ctrl-C to stop)\n")
                 sys.stdout.flush()
-                time.sleep(0.5)
+                if select.select([wake_r], [], [], 0.5)[0]:
+                    sys.stdout.write("\n")
+                    return 0
                 try:
                     status = client.status(timeout=0.5)
                 except Timeout:
                     status = client.latest
-        except KeyboardInterrupt:
-            sys.stdout.write("\n")
-            return 0
+        finally:
+            for s, handler in previous.items():
+                signal.signal(s, handler)
+            signal.set_wakeup_fd(previous_fd)
+            os.close(wake_r)
+            os.close(wake_w)

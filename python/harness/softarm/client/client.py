@@ -31,7 +31,6 @@ from __future__ import annotations
 import itertools
 import random
 import select
-import signal
 import threading
 import time
 import warnings
@@ -111,12 +110,6 @@ class Client:
             self._lcm = None
 
     def _run(self) -> None:
-        # SIGINT/SIGTERM for the main thread only: Python runs its handlers
-        # there, and a signal the kernel hands to this thread instead neither
-        # interrupts the main thread's sleep nor is sure to be seen by it soon.
-        # `softarm status --watch` slept on through Ctrl-C twice with every
-        # core busy (test_operator_cli; the thread dump: main in its sleep).
-        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
         fd = self._lcm.fileno()
         while not self._stop.is_set():
             if select.select([fd], [], [], 0.05)[0]:
