@@ -142,10 +142,8 @@ int main(int argc, char** argv) {
   if (recorder_link_fd && !recorder) return fail(2, "--recorder-link-fd needs --recorder");
   std::unique_ptr<softarm::apps::SimLink> sim_link, recorder_link;
   try {
-    if (sim_link_fd) sim_link = std::make_unique<softarm::apps::SimLink>(*sim_link_fd, "--sim-link-fd");
-    if (recorder_link_fd) {
-      recorder_link = std::make_unique<softarm::apps::SimLink>(*recorder_link_fd, "--recorder-link-fd");
-    }
+    sim_link = softarm::apps::openSimLink(sim_link_fd, "--sim-link-fd");
+    recorder_link = softarm::apps::openSimLink(recorder_link_fd, "--recorder-link-fd");
   } catch (const std::invalid_argument& e) {
     return fail(2, e.what());
   }

@@ -31,6 +31,10 @@ SimLink::SimLink(int fd, const std::string& option) : fd_(fd), in_(kMaxFrame) {
 
 SimLink::~SimLink() { ::close(fd_); }
 
+std::unique_ptr<SimLink> openSimLink(const std::optional<int>& fd, const std::string& option) {
+  return fd ? std::make_unique<SimLink>(*fd, option) : nullptr;
+}
+
 bool SimLink::send(const std::string& channel, const void* data, size_t size) {
   iovec parts[2] = {{const_cast<char*>(channel.c_str()), channel.size() + 1},
                     {const_cast<void*>(data), size}};

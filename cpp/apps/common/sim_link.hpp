@@ -21,6 +21,8 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -63,12 +65,16 @@ class SimLink {
 
  private:
   int fd_;
-  std::vector<uint8_t> in_, out_;
+  std::vector<uint8_t> in_;
   const char* channel_ = nullptr;
   const uint8_t* data_ = nullptr;
   size_t size_ = 0;
   bool closed_ = false, peer_closed_ = false;
   std::string error_;
 };
+
+// The link of an optional `option` FD on a command line: null without one;
+// throws as the constructor when the descriptor is not a link.
+std::unique_ptr<SimLink> openSimLink(const std::optional<int>& fd, const std::string& option);
 
 }  // namespace softarm::apps

@@ -76,12 +76,10 @@ int main(int argc, char** argv) {
   }
   try {
     std::unique_ptr<softarm::apps::SimLink> link;
-    if (options->sim_link_fd) {
-      try {
-        link = std::make_unique<softarm::apps::SimLink>(*options->sim_link_fd);
-      } catch (const std::invalid_argument& e) {
-        return fail(2, e.what());
-      }
+    try {
+      link = softarm::apps::openSimLink(options->sim_link_fd, "--sim-link-fd");
+    } catch (const std::invalid_argument& e) {
+      return fail(2, e.what());
     }
     // With the sim link the daemon only publishes on LCM (input_channels.hpp).
     LcmBus bus(config.lcm.url, link == nullptr);

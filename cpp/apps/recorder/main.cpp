@@ -55,7 +55,7 @@ int main(int argc, char** argv) {
   if (ack_link_fd && !ack) return softarm::apps::failWithLine("softarm-recorder", 2, "--ack-link-fd needs --ack");
   std::unique_ptr<softarm::apps::SimLink> ack_link;
   try {
-    if (ack_link_fd) ack_link = std::make_unique<softarm::apps::SimLink>(*ack_link_fd, "--ack-link-fd");
+    ack_link = softarm::apps::openSimLink(ack_link_fd, "--ack-link-fd");
   } catch (const std::invalid_argument& e) {
     return softarm::apps::failWithLine("softarm-recorder", 2, e.what());
   }
